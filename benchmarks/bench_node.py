@@ -55,7 +55,7 @@ def offline_rtf(catalogue: Path, duration: float) -> float:
 
 
 def node_rtf(catalogue: Path, duration: float) -> tuple[float, int, float]:
-    """RTF from the bag's diagnostics (sim time over wall time between first and last)."""
+    """RTF from the bag's diagnostics (sim time over the wall time the node ran)."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
@@ -72,13 +72,13 @@ def node_rtf(catalogue: Path, duration: float) -> tuple[float, int, float]:
                 for st in msg.status:
                     if st.name == "bridge_solver":
                         kv = {k.key: k.value for k in st.values}
-                        rtf.append((float(kv["sim_time"]), float(kv["rtf_achieved"])))
+                        rtf.append((float(kv["sim_time"]), float(kv["wall_time_running"])))
             count = sum(c.msgcount for c in reader.connections)
         size = sum(p.stat().st_size for p in bag.glob("*.mcap")) / 1e6
-    # Mean RTF over the run, weighting each 1 s window by the sim time it covered.
-    sims = [s for s, _ in rtf]
-    walls = [(b - a) / r for (a, _), (b, r) in zip([(0.0, 0.0), *rtf[:-1]], rtf) if r > 0]
-    return (sims[-1] / sum(walls) if walls else float("nan")), count, size
+    # Mean RTF over the run: sim time over the wall time since the node's t = 0 (its last
+    # diagnostics, published when the duration is reached).
+    sim, wall = rtf[-1]
+    return (sim / wall if wall > 0 else float("nan")), count, size
 
 
 def current_rss_mb() -> float:
@@ -124,7 +124,7 @@ def stream_memory(seconds: float) -> list[tuple[float, float]]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=20.0, help="sim seconds per RTF run")
+    parser.add_argument("--duration", type=float, default=60.0, help="sim seconds per RTF run")
     parser.add_argument("--stream-seconds", type=float, default=600.0, help="sim seconds of the memory run")
     parser.add_argument("--memory-only", action="store_true", help="skip the ROS real-time-factor runs")
     args = parser.parse_args()

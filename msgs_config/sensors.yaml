@@ -4,7 +4,7 @@
 # length (x_fraction) or in metres (x); rates in Hz of sim time; noise in the signal's units.
 # Field reference and the topic table: msgs_config/README.md.
 
-publish_period: 0.01          # s of sim time gathered into one publication (batch)
+publish_period: 0.05          # s of sim time gathered into one publication (batch): 20 Hz at rtf 1
 
 clock:
   topic: /clock
@@ -104,7 +104,8 @@ ground_truth:
     type: visualization_msgs/msg/MarkerArray    # deflected bridge and vehicles for Foxglove 3D
     topic: /ground_truth/markers
     qos: sensor_stream
-    rate: 20.0
+    rate: 20.0                                  # Hz of sim time
+    max_wall_rate: 30.0                         # and at most 30 per wall second (visualisation only)
     deflection_scale: 200.0
   vehicles_list:
     type: std_msgs/msg/String                   # JSON, one message per vehicle that entered

@@ -1,7 +1,7 @@
-# vbi_ros topic and sensor catalogue, BATCHED variant for fast streaming (rtf >> 1):
-# accelerometers and vehicle IMUs are published as JointTrajectory batches instead of one Imu
-# message per sample, and each publication gathers 50 ms of sim time. Otherwise identical to
-# sensors.yaml.
+# vbi_ros topic and sensor catalogue, BATCHED variant for very fast streaming (rtf >> 20) or
+# slow consumers: accelerometers and vehicle IMUs are published as JointTrajectory batches
+# (one message per 50 ms publication) instead of one Imu message per sample, and there are no
+# axle detectors. Otherwise identical to sensors.yaml:
 # every topic the nodes publish, with its message type,
 # QoS, rate, units and noise. The bridge_solver node reads its sensor layout from here (or from
 # a copy passed with the `sensors` parameter). Positions are given as fractions of the bridge
@@ -99,7 +99,8 @@ ground_truth:
     type: visualization_msgs/msg/MarkerArray    # deflected bridge and vehicles for Foxglove 3D
     topic: /ground_truth/markers
     qos: sensor_stream
-    rate: 20.0
+    rate: 20.0                                  # Hz of sim time
+    max_wall_rate: 30.0                         # and at most 30 per wall second (visualisation only)
     deflection_scale: 200.0
   vehicles_list:
     type: std_msgs/msg/String                   # JSON, one message per vehicle that entered

@@ -196,3 +196,60 @@ def test_sensor_off_the_bridge_and_wrong_parameter_type_fail_at_start(tmp_path: 
     assert proc.wait(timeout=60) == 2
     out = stop(proc)
     assert "parameter rtf = 'fast': must be a number" in out
+
+
+class _Capture:
+    """Stands in for a publisher: keeps what is published."""
+
+    def __init__(self) -> None:
+        self.messages: list[object] = []
+
+    def publish(self, msg: object) -> None:
+        self.messages.append(msg)
+
+    def get_subscription_count(self) -> int:
+        return 0
+
+
+@pytest.mark.parametrize("max_wall_rate", [0.0, 4.0])
+def test_markers_follow_their_sim_rate_and_are_thinned_in_wall_time(
+        tmp_path: Path, ros_domain_id: int, max_wall_rate: float) -> None:
+    """Markers (visualisation) go out at markers.rate Hz of sim time, and no more than
+    max_wall_rate per wall second when the node runs faster than real time."""
+    import time
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from vbi_ros.nodes.bridge_solver import BridgeSolver
+
+    cat = catalogue(tmp_path, **{"ground_truth.markers.max_wall_rate": max_wall_rate,
+                                 "ground_truth.markers.rate": 10.0})
+    context = Context()
+    rclpy.init(context=context, domain_id=ros_domain_id)
+    try:
+        node = BridgeSolver(context=context, parameter_overrides=[
+            Parameter("scenario", value=str(E01)), Parameter("sensors", value=str(cat)),
+            Parameter("rtf", value=0.0), Parameter("duration", value=20.0)])
+        capture = _Capture()
+        node._pubs["markers"] = capture
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        start = time.monotonic()
+        while not node.finished and time.monotonic() - start < 60:
+            executor.spin_once(timeout_sec=0.1)
+        wall = time.monotonic() - start
+        assert node.finished
+        executor.shutdown()
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+    stamps = np.array([stamp_s(m.markers[0].header.stamp) for m in capture.messages])
+    assert stamps[0] == 0.0 and np.all(np.diff(stamps) >= 0.1 - 1e-9)
+    if max_wall_rate == 0.0:  # every 0.1 s of sim time, 0 ... 20 s
+        np.testing.assert_allclose(stamps, np.arange(201) * 0.1, atol=1e-9)
+    else:
+        assert wall < 10.0  # ran far faster than real time: thinned
+        assert 1 <= stamps.size <= max_wall_rate * wall + 1

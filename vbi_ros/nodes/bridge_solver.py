@@ -41,7 +41,9 @@ from std_msgs.msg import String
 from vbi_ros.errors import SolverError, VbiError
 from vbi_ros.launch.single_process import run_standalone
 from vbi_ros.live.event import LiveBatch, LiveEvent
+from vbi_ros.bag.timesource import encode_clock
 from vbi_ros.nodes import messages
+from vbi_ros.nodes.serialize import ImuEncoder, encode_channels, to_ns
 from vbi_ros.nodes.qos import profile
 from vbi_ros.nodes.ros_support import declare_bool, declare_float, declare_int, declare_str
 from vbi_ros.scenario import build_config, load_scenario
@@ -98,6 +100,8 @@ class BridgeSolver(Node):
         self._since_ack = 0
         self._started_wall: float | None = None
         self._finished = False
+        self._stopped_wall: float | None = None  # monotonic time the run ended
+        self._next_marker = (0.0, 0.0)  # (sim s, monotonic s) before which no markers go out
         self.exit_status = 0
         self._make_publishers()
         for entry in config.vehicles:
@@ -124,14 +128,17 @@ class BridgeSolver(Node):
         br = cat.bridge
         self._clock_pub = self.create_publisher(messages.Clock, cat.clock.topic, profile(cat.clock.qos))
         self._pubs: dict[str, Any] = {}
+        self._imu_encoders: dict[str, ImuEncoder] = {}
         for group, spec in (("accelerometers", br.accelerometers), ("strain_gauges", br.strain_gauges),
                             ("displacements", br.displacements)):
             if not spec.sensors:
                 continue
             if spec.type == IMU_TYPE:
+                var = spec.noise_density**2 * spec.rate
                 for s in spec.sensors:
                     self._pubs[f"{group}/{s.id}"] = self.create_publisher(
                         messages.Imu, spec.topic.format(id=s.id), profile(spec.qos))
+                    self._imu_encoders[f"{group}/{s.id}"] = ImuEncoder(s.id, var)
             else:
                 self._pubs[group] = self.create_publisher(
                     messages.JointTrajectory, spec.topic.format(id=group), profile(spec.qos))
@@ -157,6 +164,9 @@ class BridgeSolver(Node):
         v = self.catalogue.vehicles
         gt = self.catalogue.ground_truth.vehicle_state
         imu_type = messages.Imu if v.imu.type == IMU_TYPE else messages.JointTrajectory
+        if v.imu.type == IMU_TYPE:
+            self._imu_encoders[f"vehicle/{name}"] = ImuEncoder(
+                f"{name}/imu", v.imu.noise_density**2 * v.imu.rate, v.imu.gyro_noise_density**2 * v.imu.rate)
         self._vehicle_pubs[name] = {
             "imu": self.create_publisher(imu_type, v.imu.topic.format(name=name), profile(v.imu.qos)),
             "axle_accelerometers": self.create_publisher(
@@ -239,7 +249,7 @@ class BridgeSolver(Node):
             self._publish(self.event.start())
             self._started_wall = time.monotonic()
             self._pace_origin = 0.0
-            self._clock_pub.publish(messages.clock(self.event.t))
+            self._publish_clock()
             return
         try:
             if self.rtf > 0:
@@ -262,7 +272,7 @@ class BridgeSolver(Node):
             f"solver stopped: {exc}")
             self._last_error = str(exc)
             self.exit_status = 1
-            self._finished = True
+            self._end_run()
             self._publish_diagnostics()
 
     def _run_batch(self) -> None:
@@ -270,14 +280,19 @@ class BridgeSolver(Node):
         if self.duration > 0:
             remaining = int(round((self.duration - self.event.t) / self.dt))
             if remaining <= 0:
-                self._finished = True
+                self._end_run()
                 return
             n = min(n, remaining)
         batch = self.event.advance(n)
         self._publish(batch)
-        self._clock_pub.publish(messages.clock(self.event.t))
+        self._publish_clock()
         if self.duration > 0 and self.event.t >= self.duration - 0.5 * self.dt:
-            self._finished = True
+            self._end_run()
+
+    def _end_run(self) -> None:
+        self._finished = True
+        if self._stopped_wall is None:
+            self._stopped_wall = time.monotonic()
 
     def _all_stream_pubs(self) -> list[Any]:
         """Every publisher: the bridge's and those of the vehicles queued or in the event."""
@@ -309,20 +324,20 @@ class BridgeSolver(Node):
             if samples.t.size == 0:
                 continue
             if samples.group == "bridge_shape":
-                self._pubs["bridge_shape"].publish(messages.channels("bridge", samples.channels, samples.t,
-                                                                    samples.values))
+                self._pubs["bridge_shape"].publish(encode_channels("bridge", samples.channels, samples.t,
+                                                                   samples.values))
                 self._publish_markers(batch, samples)
                 continue
             spec = getattr(cat.bridge, samples.group)
             if spec.type == IMU_TYPE:
-                var = spec.noise_density**2 * spec.rate
                 for c, sid in enumerate(samples.channels):
-                    pub = self._pubs[f"{samples.group}/{sid}"]
-                    for tk, value in zip(samples.t, samples.values[:, c]):
-                        pub.publish(messages.imu(sid, float(tk), float(value), var))
+                    key = f"{samples.group}/{sid}"
+                    publish = self._pubs[key].publish
+                    for raw in self._imu_encoders[key].encode(samples.t, samples.values[:, c]):
+                        publish(raw)
             else:
-                self._pubs[samples.group].publish(messages.channels(samples.group, samples.channels,
-                                                                   samples.t, samples.values))
+                self._pubs[samples.group].publish(encode_channels(samples.group, samples.channels,
+                                                                  samples.t, samples.values))
         for vid, groups in batch.vehicles.items():
             name = self._vehicle_names.get(vid, "")
             pubs = self._vehicle_pubs.get(name)
@@ -332,24 +347,36 @@ class BridgeSolver(Node):
                 if samples.t.size == 0:
                     continue
                 if samples.group == "imu" and cat.vehicles.imu.type == IMU_TYPE:
-                    imu = cat.vehicles.imu
-                    var_a = imu.noise_density**2 * imu.rate
-                    var_g = imu.gyro_noise_density**2 * imu.rate
-                    for tk, (az, q) in zip(samples.t, samples.values):
-                        pubs["imu"].publish(messages.imu(f"{name}/imu", float(tk), float(az), var_a, float(q), var_g))
+                    publish = pubs["imu"].publish
+                    encoder = self._imu_encoders[f"vehicle/{name}"]
+                    for raw in encoder.encode(samples.t, samples.values[:, 0], samples.values[:, 1]):
+                        publish(raw)
                 else:
-                    pubs[samples.group].publish(messages.channels(f"{name}/{samples.group}", samples.channels,
-                                                                  samples.t, samples.values))
+                    pubs[samples.group].publish(encode_channels(f"{name}/{samples.group}", samples.channels,
+                                                                samples.t, samples.values))
         if "axle_detectors" in self._pubs:
             for event in batch.axle_events:  # one JSON String per wheel crossing
                 self._pubs["axle_detectors"].publish(String(data=event.to_json()))
         for rec in batch.left:
             self._vehicle_names.pop(rec.vehicle_id, None)
+            self._imu_encoders.pop(f"vehicle/{rec.name}", None)
             for pub in self._vehicle_pubs.pop(rec.name, {}).values():
                 self.destroy_publisher(pub)
 
+    def _publish_clock(self) -> None:
+        self._clock_pub.publish(encode_clock(int(to_ns(np.array([self.event.t]))[0])))
+
     def _publish_markers(self, batch: LiveBatch, shape: Samples) -> None:
-        scale = self.catalogue.ground_truth.markers.deflection_scale
+        """The scene at the batch's last shape sample, at the markers' sim rate and at most
+        ``max_wall_rate`` per wall second."""
+        spec = self.catalogue.ground_truth.markers
+        t, now = float(shape.t[-1]), time.monotonic()
+        next_sim, next_wall = self._next_marker
+        if t < next_sim - 1e-9 or now < next_wall:
+            return
+        self._next_marker = (t + 1.0 / spec.rate,
+                             now + 1.0 / spec.max_wall_rate if spec.max_wall_rate > 0 else 0.0)
+        scale = spec.deflection_scale
         vehicles = []
         for vid, vb in batch.states.vehicles.items():
             st = next((s for s in self.event.stepper.vehicles if s.vehicle_id == vid), None)
@@ -364,12 +391,15 @@ class BridgeSolver(Node):
         last_wall, last_sim = self._diag_last
         achieved = (self.event.t - last_sim) / (now - last_wall) if now > last_wall else 0.0
         self._diag_last = (now, self.event.t)
+        # Wall seconds from t = 0 to now, or to the end of the run once it has ended.
+        running = 0.0 if self._started_wall is None else (self._stopped_wall or now) - self._started_wall
         level = 2 if self.exit_status else (1 if self._rejected or self._late else 0)
         message = self._last_error or ("running" if self._started_wall is not None else "waiting for vehicles")
         self._diag_pub.publish(messages.diagnostics(self.event.t, NODE_NAME, level, message, {
             "sim_time": f"{self.event.t:.6f}",
             "rtf_target": self.rtf,
             "rtf_achieved": f"{achieved:.3f}",
+            "wall_time_running": f"{running:.6f}",
             "steps": self.event.stepper.step_index,
             "vehicles_in_event": self.event.vehicles_in_event,
             "vehicles_on_bridge": self.event.vehicles_on_bridge(),

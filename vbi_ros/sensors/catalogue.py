@@ -118,10 +118,18 @@ class VehicleSensors(_Strict):
     axle_accelerometers: NoisyTopic
 
 
+class MarkerTopic(RatedTopic):
+    """Visualisation markers: ``rate`` Hz of sim time, and at most ``max_wall_rate`` per wall
+    second (0 = no limit), so that runs far faster than real time do not spend their time on
+    3D scenes nobody can watch at that rate (the data is on ``bridge_shape``)."""
+
+    max_wall_rate: Annotated[float, Field(ge=0)] = 30.0
+
+
 class GroundTruth(_Strict):
     vehicle_state: RatedTopic
     bridge_shape: RatedTopic
-    markers: RatedTopic
+    markers: MarkerTopic
     vehicles_list: Topic
 
 
@@ -137,7 +145,7 @@ class Diagnostics(Topic):
 class Catalogue(_Strict):
     """The whole catalogue."""
 
-    publish_period: Annotated[float, Field(gt=0, le=10)] = 0.01
+    publish_period: Annotated[float, Field(gt=0, le=10)] = 0.05
     clock: Topic
     bridge: BridgeSensors
     vehicles: VehicleSensors

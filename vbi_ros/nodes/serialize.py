@@ -1,0 +1,154 @@
+"""Vectorised CDR serialisation of the bridge_solver's high-rate messages.
+
+At real-time factors of 20 and more the node publishes tens of thousands of messages per
+second; building each as an rclpy message object and letting rclpy convert it costs ~20 µs
+(``sensor_msgs/Imu``) to ~0.5 ms (a 50-point ``trajectory_msgs/JointTrajectory``), which is the
+whole budget. These encoders write the same bytes as rclpy's ``serialize_message`` (XCDR1,
+little endian, the layout Fast DDS uses for ROS 2 messages) for a whole batch of samples at
+once with numpy, and the node publishes them with ``Publisher.publish(bytes)``. The tests check
+the bytes against rclpy's serializer and decode them with rosbags.
+
+Only the two message shapes the node streams are covered, with the field conventions of
+:mod:`vbi_ros.nodes.messages`:
+
+* :class:`ImuEncoder` — one ``sensor_msgs/Imu`` per sample (REP-145): ``linear_acceleration.z``
+  [m/s²] and optionally ``angular_velocity.y`` [rad/s]; orientation unknown (covariance[0] = -1);
+  the measured axes carry their variance on the covariance diagonal.
+* :func:`encode_channels` — samples of named channels as one ``JointTrajectory``: header stamp
+  = first sample, ``joint_names`` = channel ids, one point per sample with ``positions`` and
+  ``time_from_start`` = sample time − stamp.
+
+Times are seconds of sim time converted to integer nanoseconds with round-half-even, as
+:func:`vbi_ros.nodes.messages.to_ns` does.
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+ENCAPSULATION = b"\x00\x01\x00\x00"
+"""CDR little-endian encapsulation header; alignment counts from the byte after it."""
+_NS = 1_000_000_000
+
+
+def to_ns(t: FloatArray) -> NDArray[np.int64]:
+    """Seconds (m,) -> integer nanoseconds (m,), round half to even (like Python's round)."""
+    return np.rint(np.asarray(t, dtype=np.float64) * 1e9).astype(np.int64)
+
+
+def _align(offset: int, n: int) -> int:
+    return (offset + n - 1) // n * n
+
+
+def _string(out: bytearray, text: str) -> None:
+    """Append a CDR string (uint32 length incl. NUL, bytes, NUL) at 4-byte alignment."""
+    data = text.encode("utf-8")
+    out += b"\x00" * (_align(len(out), 4) - len(out))
+    out += struct.pack("<I", len(data) + 1) + data + b"\x00"
+
+
+def _header(frame_id: str) -> bytearray:
+    """std_msgs/Header with a zero stamp (patched per message): sec, nanosec, frame_id."""
+    out = bytearray(8)
+    _string(out, frame_id)
+    return out
+
+
+class ImuEncoder:
+    """``sensor_msgs/Imu`` messages of one sensor (fixed ``frame_id`` and variances).
+
+    ``encode(t, accel_z, pitch_rate)`` returns one serialised message per sample: ``t`` (m,)
+    [s], ``accel_z`` (m,) [m/s²], ``pitch_rate`` (m,) [rad/s] or None when the sensor has no
+    gyro (its covariance[0] is then -1, REP-145's "not provided").
+    """
+
+    def __init__(self, frame_id: str, accel_var: float, gyro_var: float | None = None) -> None:
+        head = _header(frame_id)
+        p = _align(len(head), 8)
+        head += b"\x00" * (p - len(head))
+        doubles = np.zeros(37)
+        doubles[3] = 1.0  # orientation w (geometry_msgs/Quaternion default)
+        doubles[4] = -1.0  # orientation_covariance[0]: orientation not provided
+        if gyro_var is None:
+            doubles[16] = -1.0  # angular_velocity_covariance[0]
+        else:
+            doubles[16 + 4] = gyro_var
+        doubles[28 + 8] = accel_var  # linear_acceleration_covariance[8]
+        self._template = np.frombuffer(bytes(head) + doubles.astype("<f8").tobytes(), dtype=np.uint8)
+        self._gyro = gyro_var is not None
+        self.size = self._template.size
+        """Bytes of one serialised message without the encapsulation header."""
+        names = ["sec", "nanosec", "gyro_y", "accel_z"]
+        # angular_velocity starts at double 13 (after orientation 4 + covariance 9), y = +1;
+        # linear_acceleration at double 25 (13 + 3 + 9), z = +2.
+        offsets = [0, 4, p + 8 * 14, p + 8 * 27]
+        self._dtype = np.dtype({"names": names, "formats": ["<i4", "<u4", "<f8", "<f8"],
+                                "offsets": offsets, "itemsize": self.size})
+
+    def encode(self, t: FloatArray, accel_z: FloatArray,
+               pitch_rate: FloatArray | None = None) -> list[bytes]:
+        """One serialised message per sample (see the class docstring)."""
+        ns = to_ns(t)
+        m = ns.size
+        if m == 0:
+            return []
+        raw = np.tile(self._template, m)
+        rows = raw.view(self._dtype)
+        sec, nsec = np.divmod(ns, _NS)
+        rows["sec"] = sec
+        rows["nanosec"] = nsec
+        rows["accel_z"] = accel_z
+        if self._gyro:
+            if pitch_rate is None:
+                raise ValueError("this IMU has a gyro: pitch_rate samples are required")
+            rows["gyro_y"] = pitch_rate
+        data = raw.tobytes()
+        size = self.size
+        return [ENCAPSULATION + data[k * size:(k + 1) * size] for k in range(m)]
+
+
+def encode_channels(frame_id: str, names: Sequence[str], t: FloatArray, values: FloatArray) -> bytes:
+    """Samples ``values`` (m, channels) at times ``t`` (m,) [s] as one serialised
+    ``trajectory_msgs/JointTrajectory`` (layout in the module docstring); m >= 1."""
+    ns = to_ns(t)
+    m = ns.size
+    c = len(names)
+    values = np.asarray(values, dtype=np.float64).reshape(m, c)
+    if m == 0 or c == 0:
+        raise ValueError(f"a JointTrajectory needs samples and channels, got {m} x {c}")
+    out = _header(frame_id)
+    sec0, nsec0 = divmod(int(ns[0]), _NS)
+    struct.pack_into("<iI", out, 0, sec0, nsec0)
+    out += b"\x00" * (_align(len(out), 4) - len(out))
+    out += struct.pack("<I", c)
+    for name in names:
+        _string(out, name)
+    out += b"\x00" * (_align(len(out), 4) - len(out))
+    out += struct.pack("<I", m)
+    # Point k: uint32 n, [pad to 8], n doubles, three empty sequences (uint32 0 each),
+    # builtin_interfaces/Duration (int32 sec, uint32 nanosec). A point that starts at 4 mod 8
+    # needs no padding and ends at 4 mod 8 again, so all points after the first are packed at
+    # a stride of 8c + 24 bytes; the first one may need 4 bytes of padding before its doubles.
+    first_pad = 4 if len(out) % 8 == 0 else 0
+    dtype = np.dtype({"names": ["n", "positions", "sec", "nanosec"],
+                      "formats": ["<u4", ("<f8", (c,)), "<i4", "<u4"],
+                      "offsets": [0, 4, 8 * c + 16, 8 * c + 20],
+                      "itemsize": 8 * c + 24})
+    points = np.zeros(m, dtype=dtype)
+    points["n"] = c
+    points["positions"] = values
+    rel = ns - ns[0]
+    rsec, rnsec = np.divmod(rel, _NS)
+    points["sec"] = rsec
+    points["nanosec"] = rnsec
+    data = points.tobytes()
+    if first_pad:
+        # The first point's length word stays at its place; its doubles move up by 4 bytes.
+        data = data[:4] + b"\x00" * 4 + data[4:]
+    return ENCAPSULATION + bytes(out) + data
