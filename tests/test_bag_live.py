@@ -119,6 +119,7 @@ def offline(duration: float) -> tuple[dict[str, list[tuple[int, object]]], objec
                 out[spec.topic.format(id=s.group)].append((log_ns, s))
 
     dt = event.dt
+    steps = max(1, int(round(cat.publish_period / dt)))  # BridgeSolver.steps_per_batch
     emit(event.start(), 0)
     out[cat.clock.topic].append((0, 0))
     while True:  # BridgeSolver._run_batch
@@ -126,7 +127,7 @@ def offline(duration: float) -> tuple[dict[str, list[tuple[int, object]]], objec
         if remaining <= 0:
             break
         before = to_ns(event.t)
-        emit(event.advance(min(10, remaining)), before)
+        emit(event.advance(min(steps, remaining)), before)
         out[cat.clock.topic].append((to_ns(event.t), to_ns(event.t)))
         if event.t >= duration - 0.5 * dt:
             break
@@ -187,8 +188,9 @@ def test_live_e01_record_read_and_replay(ros_domain_id: int, tmp_path: Path) -> 
                cat.clock.topic: Clock}
     solver_topics = solver_publishers(ros_domain_id)
     assert set(watched) <= set(solver_topics)
-    # recorder: one subscription per topic + its timeline /clock; traffic: /clock; us: watched
-    wait_for = len(solver_topics) + 2 + len(watched)
+    # recorder: one subscription per topic (its /clock one feeds its timeline too); traffic:
+    # /clock; us: watched
+    wait_for = len(solver_topics) + 1 + len(watched)
     bag = tmp_path / "e01"
     log = tmp_path / "launch.log"
     with listener(ros_domain_id) as lst:
@@ -305,7 +307,7 @@ def test_recorder_killed_mid_run_then_recovered(ros_domain_id: int, tmp_path: Pa
                 "-p", "flush_period:=0.2", "-p", "time_source:=sim", "-p", f"scenario:={E01}"]
     sol_args = ["-m", "vbi_ros.nodes.bridge_solver", "--ros-args", "-p", f"scenario:={E01}",
                 "-p", "rtf:=1.0", "-p", "duration:=3.0", "-p", "noise:=false",
-                "-p", f"wait_for_subscribers:={len(solver_topics) + 1}"]
+                "-p", f"wait_for_subscribers:={len(solver_topics)}"]  # the recorder's
     with process(rec_args, rec_log) as recorder, process(sol_args, sol_log) as solver:
         deadline = time.monotonic() + 40
         while b"log times come from /clock" not in rec_log.read_bytes():
@@ -328,7 +330,7 @@ def test_recorder_killed_mid_run_then_recovered(ros_domain_id: int, tmp_path: Pa
     # A prefix of what the node published: from t = 0, no gaps, unchanged, >= 0.5 s of data.
     want = expected[strain_topic]
     n = counts[strain_topic]
-    assert 50 <= n < len(want)
+    assert 0.5 <= n * cat.publish_period and n < len(want)
     t_bag, eps_bag = channel_values([m for _, m in got[strain_topic]], "sg_l2")
     t_mcap, eps_mcap = channel_values([m for _, m in decoded[strain_topic]], "sg_l2")
     off = [s for _, s in want[:n]]

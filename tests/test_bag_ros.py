@@ -131,7 +131,7 @@ def test_record_round_trip(ros_domain_id: int, tmp_path: Path) -> None:
         node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
         spin_until(executor, lambda: node.count_subscribers("/imu") >= 1
                    and node.count_subscribers("/strain") >= 1
-                   and node.count_subscribers("/clock") >= 2, 20.0, "recorder subscriptions", log)
+                   and node.count_subscribers("/clock") >= 1, 20.0, "recorder subscriptions", log)
         spin_for(executor, 0.3)
         start = time.monotonic()
         for k in range(n):
@@ -298,7 +298,7 @@ def test_kill9_then_recover(ros_domain_id: int, tmp_path: Path) -> None:
         pub = node.create_publisher(Float64MultiArray, "/strain", 10)
         pub_clock = node.create_publisher(Clock, "/clock", 10)
         spin_until(executor, lambda: node.count_subscribers("/strain") >= 1
-                   and node.count_subscribers("/clock") >= 2, 20.0, "recorder subscriptions", log)
+                   and node.count_subscribers("/clock") >= 1, 20.0, "recorder subscriptions", log)
         spin_for(executor, 0.3)
         for k in range(n):
             tick = Clock()
@@ -364,3 +364,32 @@ def test_format_code_does_not_import_rclpy() -> None:
     code = ("import sys, vbi_ros.bag, vbi_ros.bag.info, vbi_ros.bag.recover, vbi_ros.bag.topics, "
             "vbi_ros.bag.playclock, vbi_ros.bag.buffer; assert 'rclpy' not in sys.modules")
     assert subprocess.run([sys.executable, "-c", code], timeout=60).returncode == 0
+
+
+def test_clock_not_recorded_still_gives_sim_log_times(ros_domain_id: int, tmp_path: Path) -> None:
+    """/clock excluded from the bag: the recorder's own /clock feed (created at discovery with
+    the publisher's QoS) still gives every message the sim time of its publication."""
+    bag = tmp_path / "noclocktopic"
+    log = tmp_path / "recorder.log"
+    n = 120
+    args = ["-m", "vbi_ros.nodes.recorder", "--ros-args", "-p", f"output:={bag}",
+            "-p", "topics:=[/strain]", "-p", "time_source:=sim"]
+    with ros_node("feeder") as (node, executor), process(args, log) as recorder:
+        pub = node.create_publisher(Float64MultiArray, "/strain", 10)
+        pub_clock = node.create_publisher(Clock, "/clock", 10)
+        spin_until(executor, lambda: node.count_subscribers("/strain") >= 1
+                   and node.count_subscribers("/clock") >= 1, 20.0, "recorder subscriptions", log)
+        spin_for(executor, 0.3)
+        for k in range(n):  # message k is published after tick k
+            tick = Clock()
+            tick.clock.sec, tick.clock.nanosec = divmod(T0 + k * 5_000_000, 1_000_000_000)
+            pub_clock.publish(tick)
+            pub.publish(Float64MultiArray(data=[float(k)]))
+            time.sleep(0.002)
+        spin_for(executor, 0.5)
+        assert stop(recorder) == 0, log.read_text()
+    with AnyReader([bag], default_typestore=TS) as reader:
+        assert [c.topic for c in reader.connections] == ["/strain"]
+        got = [(t, reader.deserialize(raw, c.msgtype).data[0]) for c, t, raw in reader.messages()]
+    assert [v for _, v in got] == [float(k) for k in range(n)]
+    assert [t for t, _ in got] == [T0 + k * 5_000_000 for k in range(n)]

@@ -2,8 +2,10 @@
 
 Subscribes with raw (serialised) subscriptions to every topic matching the selection (names,
 regex, exclusions; re-checked every ``discovery_period`` s), requesting the QoS that connects to
-all publishers (rosbag2's rule). Callbacks drain their subscription's whole queue at once (one
-executor wake-up per burst, not per message), stamp the bytes with the log time and hand them
+all publishers (rosbag2's rule). Callbacks drain their subscription's whole queue at once, and
+the loop pauses ``batch_wait`` s after each wake-up so that a burst is taken in one executor
+wake-up, not one per message (what limits a Python recorder is rclpy's wait-set rebuild, not
+taking messages); callbacks stamp the bytes with the log time and hand them
 to a bounded buffer; a writer thread writes the bag. A full buffer drops (and counts) messages
 instead of blocking. Drops, rates and the writer's state go to ``/diagnostics`` about once a
 second, and the totals are logged at the end.
@@ -32,7 +34,6 @@ import vbi_ros.nodes  # noqa: F401 - localhost discovery before rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from vbi_ros.bag.buffer import BoundedBuffer
@@ -81,6 +82,7 @@ class RecorderConfig:
     diagnostics_period_s: float
     flush_period_s: float
     queue_depth: int
+    batch_wait_s: float
 
 
 def default_bag_name() -> str:
@@ -129,6 +131,10 @@ def load_config(node: Node) -> RecorderConfig:
     flush = declare_float(node, "flush_period", 1.0, "close the open chunk this often, s",
                           strictly_positive=True)
     depth = declare_int(node, "queue_depth", 1000, "subscription history depth", 1)
+    batch_wait = declare_float(node, "batch_wait", 0.005,
+                               "pause after each wake-up so bursts are taken together, s (0: off)")
+    if not 0.0 <= batch_wait <= 0.1:
+        raise BagError(f"parameter batch_wait = {batch_wait!r}: must be between 0 and 0.1 s")
     options = WriterOptions(
         compression=compression,  # type: ignore[arg-type]
         chunk_size=chunk_size,
@@ -154,6 +160,7 @@ def load_config(node: Node) -> RecorderConfig:
         diagnostics_period_s=diagnostics,
         flush_period_s=flush,
         queue_depth=depth,
+        batch_wait_s=batch_wait,
     )
 
 
@@ -200,17 +207,11 @@ class Recorder:
         self._own_ns = node.get_namespace()
         if self._mode is not None:
             self._set_provenance(self._mode, "time_source parameter")
-        # Best effort matches any /clock publisher; the deep queue keeps every tick in practice
-        # (the recorded /clock subscription, if any, feeds the timeline too).
-        clock_holder: list[object] = []
-        clock_sub = node.create_subscription(
-            Clock,
-            # rclpy passes the message info to two-argument callbacks; its stubs don't say so.
-            CLOCK_TOPIC, self._make_clock_callback(clock_holder),  # type: ignore[arg-type]
-            QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT),  # type: ignore[no-untyped-call]
-            raw=True,
-        )
-        clock_holder.append(clock_sub)
+        # The timeline is fed by the recorded /clock subscription, or, when /clock is not
+        # recorded, by one of its own; both are created at discovery with the QoS the
+        # publishers offer (reliable for bridge_solver), so no tick is lost: a best-effort feed
+        # that drops ticks would give the messages of the missing periods an earlier tick's time.
+        self._clock_feed: object | None = None
         self._all_subscriptions: list[tuple[object, Callable[[list[tuple[bytes, _Info]]], None]]] = []
         self._diag_pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._thread = threading.Thread(target=self._writer_loop, name="bag-writer", daemon=True)
@@ -332,6 +333,8 @@ class Recorder:
     def _discover(self) -> None:
         if self.buffer.closed:
             return
+        if self._clock_feed is None and not self.config.topics.matches(CLOCK_TOPIC):
+            self._subscribe_clock_feed()
         for name, types in self.node.get_topic_names_and_types():
             if name in self._topic_ids or name in self._skipped or not self.config.topics.matches(name):
                 continue
@@ -344,6 +347,23 @@ class Recorder:
             if not others:
                 continue  # no publisher yet (or only ourselves, e.g. /diagnostics)
             self._subscribe(name, types[0], others)
+
+    def _subscribe_clock_feed(self) -> None:
+        """A /clock subscription for the timeline only (when /clock is not recorded)."""
+        infos = [i for i in self.node.get_publishers_info_by_topic(CLOCK_TOPIC)
+                 if not (i.node_name == self._own_name and i.node_namespace == self._own_ns)]
+        if not infos:
+            return
+        offered = tuple(from_rclpy_qos(i.qos_profile) for i in infos)
+        request = adapt_request_to_offers(offered, self.config.queue_depth)
+        holder: list[object] = []
+        self._clock_feed = self.node.create_subscription(
+            Clock,
+            # rclpy passes the message info to two-argument callbacks; its stubs don't say so.
+            CLOCK_TOPIC, self._make_clock_callback(holder),  # type: ignore[arg-type]
+            to_rclpy_qos(request), raw=True,
+        )
+        holder.append(self._clock_feed)
 
     def _subscribe(self, name: str, type_name: str, infos: Sequence[object]) -> None:
         try:
@@ -482,7 +502,11 @@ class Recorder:
     # -- shutdown ------------------------------------------------------------------------
     def finish(self) -> int:
         """Stop receiving, drain the buffer, close the bag, log the totals; exit status."""
-        # What DDS has already delivered to our subscriptions is recorded too.
+        # What DDS has already delivered to our subscriptions is recorded too (ticks first).
+        if self._clock_feed is not None:
+            ticks = _drain([self._clock_feed], None, None)
+            if ticks:
+                self._on_clock_batch(ticks)
         for sub, on_batch in self._all_subscriptions:
             items = _drain([sub], None, None)
             if items:
@@ -564,6 +588,11 @@ def main(args: Sequence[str] | None = None) -> int:
             try:
                 while not stop.event.is_set() and not recorder.failed.is_set():
                     executor.spin_once(timeout_sec=0.1)
+                    if recorder.config.batch_wait_s:
+                        # Every wake-up rebuilds rclpy's wait set over all subscriptions (and
+                        # their QoS event handlers), which costs far more than taking one
+                        # message: a short pause lets a burst queue up and be taken at once.
+                        time.sleep(recorder.config.batch_wait_s)
             except KeyboardInterrupt:
                 pass
             if stop.signal_name:
