@@ -54,31 +54,42 @@ def offline_rtf(catalogue: Path, duration: float) -> float:
     return duration / (time.perf_counter() - start)
 
 
-def node_rtf(catalogue: Path, duration: float) -> tuple[float, int, float]:
-    """RTF from the bag's diagnostics (sim time over the wall time the node ran)."""
+SOLVER_TOPICS = ("/clock", "/bridge/", "/vehicles/", "/ground_truth/")
+"""Prefixes of the topics bridge_solver publishes (all but /diagnostics)."""
+
+
+def node_rtf(catalogue: Path, duration: float) -> tuple[float, int, float, int]:
+    """(RTF, messages in the bag, bag MB, messages lost) of ``vbi-ros launch --rtf 0 --record``.
+
+    RTF is sim time over the wall time the node ran, from its last /diagnostics in the bag.
+    Lost = what bridge_solver published (``messages_published``) minus what the bag holds on
+    its topics, plus what the recorder counted as dropped: 0 when nothing was lost.
+    """
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
+    import yaml
 
     with tempfile.TemporaryDirectory() as tmp:
         bag = Path(tmp) / "bag"
         cmd = [str(REPO / ".venv/bin/vbi-ros"), "launch", str(SCENARIO), "--rtf", "0", "--duration",
                str(duration), "--record", str(bag), "--set", f"bridge_solver.sensors={catalogue}"]
         subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600)
-        rtf = []
+        last: dict[str, str] = {}
         with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
             conns = [c for c in reader.connections if c.topic == "/diagnostics"]
             for conn, _, raw in reader.messages(connections=conns):
                 msg = reader.deserialize(raw, conn.msgtype)
                 for st in msg.status:
                     if st.name == "bridge_solver":
-                        kv = {k.key: k.value for k in st.values}
-                        rtf.append((float(kv["sim_time"]), float(kv["wall_time_running"])))
+                        last = {k.key: k.value for k in st.values}
             count = sum(c.msgcount for c in reader.connections)
+            recorded = sum(c.msgcount for c in reader.connections if c.topic.startswith(SOLVER_TOPICS))
+        info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        dropped = int(info["custom_data"]["vbi_ros.messages_dropped"])
         size = sum(p.stat().st_size for p in bag.glob("*.mcap")) / 1e6
-    # Mean RTF over the run: sim time over the wall time since the node's t = 0 (its last
-    # diagnostics, published when the duration is reached).
-    sim, wall = rtf[-1]
-    return (sim / wall if wall > 0 else float("nan")), count, size
+    sim, wall = float(last["sim_time"]), float(last["wall_time_running"])
+    lost = int(last["messages_published"]) - recorded + dropped
+    return (sim / wall if wall > 0 else float("nan")), count, size, lost
 
 
 def current_rss_mb() -> float:
@@ -130,13 +141,14 @@ def main() -> int:
     args = parser.parse_args()
     print(f"machine: {os.cpu_count()} cores; scenario {SCENARIO.name}; {args.duration:g} s of sim time\n")
     print("| catalogue | offline live event RTF (baseline) | node + recorder RTF | ratio to target 20 | "
-          "ratio to baseline | messages | bag MB |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+          "ratio to baseline | messages | lost | bag MB |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for name in () if args.memory_only else ("sensors.yaml", "sensors_batched.yaml"):
         cat = REPO / "msgs_config" / name
         base = offline_rtf(cat, args.duration)
-        rtf, count, size = node_rtf(cat, args.duration)
-        print(f"| {name} | {base:.1f} | {rtf:.1f} | {rtf / TARGET_RTF:.2f} | {rtf / base:.2f} | {count} | {size:.2f} |")
+        rtf, count, size, lost = node_rtf(cat, args.duration)
+        print(f"| {name} | {base:.1f} | {rtf:.1f} | {rtf / TARGET_RTF:.2f} | {rtf / base:.2f} | {count} | "
+              f"{lost} | {size:.2f} |")
     marks = stream_memory(args.stream_seconds)
     print(f"\nrandom traffic (600 veh/h each way), offline live event, {args.stream_seconds:g} s of sim time:")
     print("| sim time [s] | RSS [MB] |\n|---:|---:|")

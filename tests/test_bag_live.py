@@ -341,3 +341,29 @@ def test_recorder_killed_mid_run_then_recovered(ros_domain_id: int, tmp_path: Pa
     np.testing.assert_allclose(eps_bag, eps_off, rtol=0, atol=1e-9 * np.abs(eps_off).max())
     clock = [stamp_ns(m.clock) for _, m in got[cat.clock.topic]]
     assert clock == [v for _, v in expected[cat.clock.topic][:len(clock)]]
+
+
+def test_nothing_is_lost_when_vehicles_leave_at_full_speed(ros_domain_id: int, tmp_path: Path) -> None:
+    """rtf 0 with a recorder, past the time both E01 vehicles leave (their publishers are
+    retired then): the bag holds every message bridge_solver says it published."""
+    bag = tmp_path / "leave"
+    log = tmp_path / "launch.log"
+    args = ["-m", "vbi_ros.cli.main", "launch", str(E01), "--rtf", "0", "--duration", "4",
+            "--record", str(bag), "--grace", "5", "--timeout", "60"]
+    with process(args, log) as launch:
+        assert launch.wait(timeout=70) == 0, log.read_text()[-4000:]
+    got, counts = read_rosbags(bag)
+    status = [s for _, m in got["/diagnostics"] for s in m.status if s.name == "bridge_solver"]
+    final = {kv.key: kv.value for kv in status[-1].values}
+    assert float(final["sim_time"]) == pytest.approx(4.0)
+    solver = ("/clock", "/bridge/", "/vehicles/", "/ground_truth/")
+    recorded = sum(n for topic, n in counts.items() if topic.startswith(solver))
+    assert recorded == int(final["messages_published"])
+    # Both vehicles left before the end (their streams stop) and their last samples are there.
+    names = {m.data for _, m in got["/ground_truth/vehicle_list"]}
+    assert len(names) == 2
+    for topic in [t for t in counts if t.startswith("/vehicles/") and t.endswith("/imu")]:
+        last = stamp_ns(got[topic][-1][1].header.stamp)
+        assert 1.0e9 < last < 3.5e9, topic
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["custom_data"]["vbi_ros.messages_dropped"] == "0"

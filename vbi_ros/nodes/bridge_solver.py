@@ -56,6 +56,8 @@ from vbi_ros.sensors.stream import Samples
 NODE_NAME = "bridge_solver"
 IMU_TYPE = "sensor_msgs/msg/Imu"
 ACK_WINDOW = 400
+RETIRE_TIMEOUT_S = 10.0
+"""Wall seconds a departed vehicle's publishers wait for acknowledgements before destruction."""
 """Messages a publisher may have in flight (of its 1000-deep history) before waiting for acks."""
 _VEHICLE_ADAPTER: TypeAdapter[Any] = TypeAdapter(VehicleParameters)
 
@@ -102,6 +104,7 @@ class BridgeSolver(Node):
         self._finished = False
         self._stopped_wall: float | None = None  # monotonic time the run ended
         self._next_marker = (0.0, 0.0)  # (sim s, monotonic s) before which no markers go out
+        self._sent = 0  # messages published on the stream topics (all but /diagnostics)
         self.exit_status = 0
         self._make_publishers()
         for entry in config.vehicles:
@@ -156,6 +159,10 @@ class BridgeSolver(Node):
         # Per vehicle name, created when the vehicle is queued (so subscribers, e.g. a
         # recorder, can match them before it joins) and destroyed when it leaves.
         self._vehicle_pubs: dict[str, dict[str, Any]] = {}
+        # Publishers of vehicles that left, with the wall deadline for their destruction:
+        # destroying a reliable writer before its readers have acknowledged its last samples
+        # would lose them, so they are destroyed once acknowledged (or at the deadline).
+        self._retiring: list[tuple[float, list[Any]]] = []
         self._vehicle_names: dict[int, str] = {}
 
     def _vehicle_publishers(self, name: str) -> None:
@@ -235,6 +242,8 @@ class BridgeSolver(Node):
                 self._reject(str(exc))
 
     def _tick(self) -> None:
+        if self._retiring:
+            self._destroy_retired()
         if self._finished:
             return
         self._drain_inbox()
@@ -297,7 +306,8 @@ class BridgeSolver(Node):
     def _all_stream_pubs(self) -> list[Any]:
         """Every publisher: the bridge's and those of the vehicles queued or in the event."""
         return [*self._pubs.values(), self._clock_pub, self._diag_pub,
-                *(p for pubs in self._vehicle_pubs.values() for p in pubs.values())]
+                *(p for pubs in self._vehicle_pubs.values() for p in pubs.values()),
+                *(p for _, pubs in self._retiring for p in pubs)]
 
     def _subscriber_count(self) -> int:
         return sum(p.get_subscription_count() for p in self._all_stream_pubs())
@@ -318,13 +328,13 @@ class BridgeSolver(Node):
         for rec in batch.joined:
             self._vehicle_publishers(rec.name)
             self._vehicle_names[rec.vehicle_id] = rec.name
-            self._pubs["vehicle_list"].publish(messages.json_string(rec.as_dict()))
+            self._send(self._pubs["vehicle_list"], messages.json_string(rec.as_dict()))
         cat = self.catalogue
         for samples in batch.bridge:
             if samples.t.size == 0:
                 continue
             if samples.group == "bridge_shape":
-                self._pubs["bridge_shape"].publish(encode_channels("bridge", samples.channels, samples.t,
+                self._send(self._pubs["bridge_shape"], encode_channels("bridge", samples.channels, samples.t,
                                                                    samples.values))
                 self._publish_markers(batch, samples)
                 continue
@@ -333,10 +343,12 @@ class BridgeSolver(Node):
                 for c, sid in enumerate(samples.channels):
                     key = f"{samples.group}/{sid}"
                     publish = self._pubs[key].publish
-                    for raw in self._imu_encoders[key].encode(samples.t, samples.values[:, c]):
+                    raws = self._imu_encoders[key].encode(samples.t, samples.values[:, c])
+                    for raw in raws:
                         publish(raw)
+                    self._sent += len(raws)
             else:
-                self._pubs[samples.group].publish(encode_channels(samples.group, samples.channels,
+                self._send(self._pubs[samples.group], encode_channels(samples.group, samples.channels,
                                                                   samples.t, samples.values))
         for vid, groups in batch.vehicles.items():
             name = self._vehicle_names.get(vid, "")
@@ -349,22 +361,42 @@ class BridgeSolver(Node):
                 if samples.group == "imu" and cat.vehicles.imu.type == IMU_TYPE:
                     publish = pubs["imu"].publish
                     encoder = self._imu_encoders[f"vehicle/{name}"]
-                    for raw in encoder.encode(samples.t, samples.values[:, 0], samples.values[:, 1]):
+                    raws = encoder.encode(samples.t, samples.values[:, 0], samples.values[:, 1])
+                    for raw in raws:
                         publish(raw)
+                    self._sent += len(raws)
                 else:
-                    pubs[samples.group].publish(encode_channels(f"{name}/{samples.group}", samples.channels,
+                    self._send(pubs[samples.group], encode_channels(f"{name}/{samples.group}", samples.channels,
                                                                 samples.t, samples.values))
         if "axle_detectors" in self._pubs:
             for event in batch.axle_events:  # one JSON String per wheel crossing
-                self._pubs["axle_detectors"].publish(String(data=event.to_json()))
+                self._send(self._pubs["axle_detectors"], String(data=event.to_json()))
         for rec in batch.left:
             self._vehicle_names.pop(rec.vehicle_id, None)
             self._imu_encoders.pop(f"vehicle/{rec.name}", None)
-            for pub in self._vehicle_pubs.pop(rec.name, {}).values():
-                self.destroy_publisher(pub)
+            pubs = list(self._vehicle_pubs.pop(rec.name, {}).values())
+            if pubs:
+                self._retiring.append((time.monotonic() + RETIRE_TIMEOUT_S, pubs))
+
+    def _destroy_retired(self, force: bool = False) -> None:
+        """Destroy the publishers of departed vehicles whose samples are all acknowledged."""
+        keep = []
+        now = time.monotonic()
+        for deadline, pubs in self._retiring:
+            if force or now >= deadline or all(
+                    p.wait_for_all_acked(Duration(seconds=0)) for p in pubs):
+                for pub in pubs:
+                    self.destroy_publisher(pub)
+            else:
+                keep.append((deadline, pubs))
+        self._retiring = keep
+
+    def _send(self, publisher: Any, msg: Any) -> None:
+        publisher.publish(msg)
+        self._sent += 1
 
     def _publish_clock(self) -> None:
-        self._clock_pub.publish(encode_clock(int(to_ns(np.array([self.event.t]))[0])))
+        self._send(self._clock_pub, encode_clock(int(to_ns(np.array([self.event.t]))[0])))
 
     def _publish_markers(self, batch: LiveBatch, shape: Samples) -> None:
         """The scene at the batch's last shape sample, at the markers' sim rate and at most
@@ -383,7 +415,7 @@ class BridgeSolver(Node):
             if st is None:
                 continue
             vehicles.append((st.name, vb.wheel_x[-1], vb.wheel_profile[-1]))
-        self._pubs["markers"].publish(messages.markers(float(shape.t[-1]), self.event.beam.node_x,
+        self._send(self._pubs["markers"], messages.markers(float(shape.t[-1]), self.event.beam.node_x,
                                                       shape.values[-1], scale, vehicles))
 
     def _publish_diagnostics(self) -> None:
@@ -407,6 +439,7 @@ class BridgeSolver(Node):
             "late_ticks": self._late,
             "rejected_injections": self._rejected,
             "dropped_samples": 0,
+            "messages_published": self._sent,
         }))
 
     @property
