@@ -374,9 +374,9 @@ class BridgeSolver(Node):
         for rec in batch.left:
             self._vehicle_names.pop(rec.vehicle_id, None)
             self._imu_encoders.pop(f"vehicle/{rec.name}", None)
-            pubs = list(self._vehicle_pubs.pop(rec.name, {}).values())
-            if pubs:
-                self._retiring.append((time.monotonic() + RETIRE_TIMEOUT_S, pubs))
+            retired = list(self._vehicle_pubs.pop(rec.name, {}).values())
+            if retired:
+                self._retiring.append((time.monotonic() + RETIRE_TIMEOUT_S, retired))
 
     def _destroy_retired(self, force: bool = False) -> None:
         """Destroy the publishers of departed vehicles whose samples are all acknowledged."""
