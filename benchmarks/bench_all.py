@@ -14,16 +14,21 @@ Rows (details and more cases: bench_engine.py, bench_node.py, bench_sweep.py):
 * cost per step against the number of elements — the fast engine at 40 and 400 elements (E01's
   event) next to the reference path's growth over the same range;
 * bridge_solver real-time factor — ``vbi-ros launch E01 --rtf 0 --record`` with the default
-  catalogue (one ``sensor_msgs/Imu`` per accelerometer sample), nothing lost, against the
-  offline live event (engine + sensor models, no ROS) as the baseline;
+  catalogue (one ``sensor_msgs/Imu`` per accelerometer sample), nothing lost (what the node
+  published = what the bag holds), against the live event on the reference path without ROS;
 * sweep throughput — ``vbi-ros sweep`` end to end in a subprocess (Python start-up, worker pool,
-  Parquet dataset) on all cores against the serial in-process rate;
-* memory of a long random-traffic stream — resident set at the first and the last mark.
+  Parquet dataset) on all cores against the reference solver's serial rate;
+* memory of a long random-traffic stream — resident set of a fresh process at the first and
+  the last mark.
+
+"ratio" is vbi_ros over the reference path (times: reference / vbi_ros) except for the cost per
+step, where it is the growth of the fast path's cost from 40 to 400 elements.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import subprocess
 import sys
@@ -85,22 +90,45 @@ def per_step_line() -> Line:
         ref[n_el] = (time.perf_counter() - t0) / 300 * 1e6
     growth = fast[400] / fast[40]
     return Line("cost per step, 40 -> 400 elements (10x)", f"{fast[40]:.1f} -> {fast[400]:.1f} us",
-                f"reference {ref[40]:.0f} -> {ref[400]:.0f} us", growth, "nearly flat",
-                None, f"fast grows {growth:.1f}x, reference {ref[400] / ref[40]:.1f}x")
+                f"{ref[40]:.0f} -> {ref[400]:.0f} us", growth, "nearly flat", None,
+                f"ratio = growth of the fast path's cost (the reference's: {ref[400] / ref[40]:.1f}x); "
+                "the fast step is O(DOFs) with ~12 ns per beam DOF plus O(wheels^2)")
+
+
+def reference_live_rtf(seconds: float = 2.0) -> float:
+    """RTF of the live event (engine + sensor models, no ROS) on the reference path: what a
+    node built on assemble-and-solve could reach at best."""
+    from vbi_ros.live.event import LiveEvent
+    from vbi_ros.scenario import build_config, load_scenario
+    from vbi_ros.sensors.catalogue import load_catalogue
+
+    config = build_config(load_scenario(bench_node.SCENARIO))
+    config = replace(config, options=replace(config.options, solver=SolverKind.REFERENCE))
+    cat = load_catalogue(None)
+    event = LiveEvent(config, cat, seed=0, noise=True)
+    steps = max(1, round(cat.publish_period / config.options.dt))
+    start = time.perf_counter()
+    event.start()
+    while event.t < seconds - 1e-9:
+        event.advance(steps)
+    return seconds / (time.perf_counter() - start)
 
 
 def node_line(duration: float) -> Line:
     cat = ROOT / "msgs_config" / "sensors.yaml"
-    base = bench_node.offline_rtf(cat, duration)
+    ceiling = bench_node.offline_rtf(cat, duration)
+    reference = reference_live_rtf()
     rtf, count, size, lost = bench_node.node_rtf(cat, duration)
     return Line("bridge_solver RTF, default sensors + recorder, nothing lost", f"RTF {rtf:.1f}",
-                f"offline RTF {base:.1f}", rtf / 20.0, "RTF >= 20, 0 lost", rtf >= 20.0 and lost == 0,
+                f"RTF {reference:.2f}", rtf / reference, "RTF >= 20, 0 lost", rtf >= 20.0 and lost == 0,
                 f"{count} messages in {duration:g} s of sim time, {lost} lost, {size:.2f} MB bag; "
-                "ratio = RTF / 20")
+                f"baseline: the live event on the reference path without ROS; the fast live event "
+                f"without ROS (the ceiling) runs at RTF {ceiling:.0f}")
 
 
 def sweep_line(runs: int) -> Line:
     serial = bench_sweep.serial_rate(bench_sweep.make(61), list(range(1, 61)))
+    reference = bench_sweep.serial_rate(bench_sweep.make(4, "reference"), [1, 2, 3])
     with tempfile.TemporaryDirectory() as tmp:
         spec = Path(tmp) / "bench.yaml"
         spec.write_text(bench_sweep.sweep_text(runs))
@@ -110,17 +138,31 @@ def sweep_line(runs: int) -> Line:
         wall = time.perf_counter() - t0
     rate = runs / wall
     return Line(f"sweep, {runs} crossings, all {os.cpu_count()} cores, end to end", f"{rate:.0f} /s",
-                f"serial {serial:.0f} /s", rate / 100.0, ">= 100 /s", rate >= 100.0,
-                "vbi-ros sweep wall time incl. start-up and the Parquet dataset; ratio = rate / 100")
+                f"{reference:.2f} /s", rate / reference, ">= 100 /s", rate >= 100.0,
+                f"vbi-ros sweep wall time incl. Python start-up, worker pool and the Parquet dataset; "
+                f"baseline: reference solver, serial; fast path serial in-process: {serial:.0f} /s")
+
+
+MEMORY_SNIPPET = """
+import json, sys
+sys.path.insert(0, {bench!r})
+import bench_node
+print(json.dumps(bench_node.stream_memory({seconds!r})))
+"""
 
 
 def memory_line(seconds: float) -> Line:
-    marks = bench_node.stream_memory(seconds)
-    first, last = marks[1][1], marks[-1][1]
+    # In a fresh process, so that memory freed by the other cases cannot hide growth.
+    out = subprocess.run([sys.executable, "-c", MEMORY_SNIPPET.format(bench=str(ROOT / "benchmarks"),
+                                                                      seconds=seconds)],
+                         check=True, capture_output=True, text=True, timeout=3600)
+    marks = json.loads(out.stdout.strip().splitlines()[-1])
+    (t1, first), (t2, last) = marks[1], marks[-1]
     growth = last - first
-    return Line(f"memory, {seconds:g} s random-traffic stream", f"{last:.0f} MB", f"{first:.0f} MB",
-                last / first, "flat", growth < 0.05 * first,
-                f"RSS at {marks[1][0]:.0f} s and {marks[-1][0]:.0f} s of sim time (+{growth:.1f} MB)")
+    return Line(f"memory, {seconds:g} s random-traffic stream", f"{last:.0f} MB at {t2:.0f} s",
+                f"{first:.0f} MB at {t1:.0f} s", last / first, "flat", growth < 0.05 * first,
+                f"resident set of a fresh process streaming random traffic (600 veh/h each way), "
+                f"+{growth:.1f} MB; met = growth < 5 %")
 
 
 def main() -> int:
@@ -134,7 +176,7 @@ def main() -> int:
     print(f"machine: {bench_engine.machine()}\n")
     lines = [*engine_lines(args.quick), per_step_line(), node_line(args.node_duration),
              sweep_line(args.sweep_runs), memory_line(args.stream_seconds)]
-    print("| case | vbi_ros | baseline (same run) | ratio | target | met |")
+    print("| case | vbi_ros | reference path (same run) | ratio | target | met |")
     print("|---|---:|---:|---:|---|---|")
     for ln in lines:
         met = "-" if ln.met is None else ("yes" if ln.met else "**no**")
