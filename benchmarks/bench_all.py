@@ -19,7 +19,7 @@ Rows (details and more cases: bench_engine.py, bench_node.py, bench_sweep.py):
 * sweep throughput — ``vbi-ros sweep`` end to end in a subprocess (Python start-up, worker pool,
   Parquet dataset) on all cores against the reference solver's serial rate;
 * memory of a long random-traffic stream — resident set of a fresh process at the first and
-  the last mark.
+  the last mark, after returning freed heap to the OS as the node does.
 
 "ratio" is vbi_ros over the reference path (times: reference / vbi_ros) except for the cost per
 step, where it is the growth of the fast path's cost from 40 to 400 elements.
@@ -157,12 +157,14 @@ def memory_line(seconds: float) -> Line:
                                                                       seconds=seconds)],
                          check=True, capture_output=True, text=True, timeout=3600)
     marks = json.loads(out.stdout.strip().splitlines()[-1])
-    (t1, first), (t2, last) = marks[1], marks[-1]
-    growth = last - first
-    return Line(f"memory, {seconds:g} s random-traffic stream", f"{last:.0f} MB at {t2:.0f} s",
-                f"{first:.0f} MB at {t1:.0f} s", last / first, "flat", growth < 0.05 * first,
-                f"resident set of a fresh process streaming random traffic (600 veh/h each way), "
-                f"+{growth:.1f} MB; met = growth < 5 %")
+    (t1, first, first_kept), (t2, last, last_kept) = marks[1], marks[-1]
+    growth, kept = last - first, last_kept - first_kept
+    return Line(f"memory, {seconds:g} s random-traffic stream", f"{last_kept:.1f} MB at {t2:.0f} s",
+                f"{first_kept:.1f} MB at {t1:.0f} s", last_kept / first_kept, "flat",
+                kept < 0.01 * first_kept,
+                f"resident set of a fresh process streaming random traffic (600 veh/h each way) after "
+                f"releasing the free heap (as bridge_solver does every minute): {kept:+.1f} MB; "
+                f"without releasing it: {growth:+.1f} MB; met = growth < 1 %")
 
 
 def main() -> int:

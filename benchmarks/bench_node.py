@@ -100,8 +100,11 @@ def current_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def stream_memory(seconds: float) -> list[tuple[float, float]]:
+def stream_memory(seconds: float) -> list[tuple[float, float, float]]:
+    """(sim s, RSS MB, RSS MB after :func:`release_free_heap`) at 7 marks of a random-traffic
+    stream (the bridge_solver node releases the free heap every minute too)."""
     from vbi_ros.live.event import LiveEvent
+    from vbi_ros.live.heap import release_free_heap
     from vbi_ros.scenario.build import vehicle_entry
     from vbi_ros.scenario.vehicles import VehicleParameters
     from vbi_ros.traffic.catalogue import load_catalogue as load_vehicles
@@ -128,7 +131,9 @@ def stream_memory(seconds: float) -> list[tuple[float, float]]:
         event.advance(50)
         if event.t >= next_mark:
             gc.collect()
-            marks.append((event.t, current_rss_mb()))
+            rss = current_rss_mb()
+            release_free_heap()
+            marks.append((event.t, rss, current_rss_mb()))
             next_mark += every
     return marks
 
@@ -151,11 +156,12 @@ def main() -> int:
               f"{lost} | {size:.2f} |")
     marks = stream_memory(args.stream_seconds)
     print(f"\nrandom traffic (600 veh/h each way), offline live event, {args.stream_seconds:g} s of sim time:")
-    print("| sim time [s] | RSS [MB] |\n|---:|---:|")
-    for t, rss in marks:
-        print(f"| {t:.0f} | {rss:.0f} |")
+    print("| sim time [s] | RSS [MB] | RSS after releasing the free heap [MB] |\n|---:|---:|---:|")
+    for t, rss, trimmed in marks:
+        print(f"| {t:.0f} | {rss:.1f} | {trimmed:.1f} |")
     growth = marks[-1][1] - marks[1][1] if len(marks) > 2 else float("nan")
-    print(f"\nRSS growth after the first mark: {growth:.1f} MB")
+    kept = marks[-1][2] - marks[1][2] if len(marks) > 2 else float("nan")
+    print(f"\nRSS growth after the first mark: {growth:.1f} MB; after releasing the free heap: {kept:.1f} MB")
     return 0
 
 

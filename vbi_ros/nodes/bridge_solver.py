@@ -41,6 +41,7 @@ from std_msgs.msg import String
 from vbi_ros.errors import SolverError, VbiError
 from vbi_ros.launch.single_process import run_standalone
 from vbi_ros.live.event import LiveBatch, LiveEvent
+from vbi_ros.live.heap import release_free_heap
 from vbi_ros.bag.timesource import encode_clock
 from vbi_ros.nodes import messages
 from vbi_ros.nodes.serialize import ImuEncoder, encode_channels, to_ns
@@ -56,6 +57,8 @@ from vbi_ros.sensors.stream import Samples
 NODE_NAME = "bridge_solver"
 IMU_TYPE = "sensor_msgs/msg/Imu"
 ACK_WINDOW = 400
+HEAP_TRIM_PERIOD_S = 60.0
+"""Wall seconds between returns of freed heap memory to the OS (long streams)."""
 RETIRE_TIMEOUT_S = 10.0
 """Wall seconds a departed vehicle's publishers wait for acknowledgements before destruction."""
 """Messages a publisher may have in flight (of its 1000-deep history) before waiting for acks."""
@@ -120,6 +123,8 @@ class BridgeSolver(Node):
                                  profile(cat.traffic.inject.qos))
         self._diag_timer = self.create_timer(cat.diagnostics.period_wall, self._publish_diagnostics)
         self._tick_timer = self.create_timer(0.005 if self.rtf > 0 else 0.0, self._tick)
+        # Freed batch arrays would otherwise keep the resident set creeping up over hours.
+        self._heap_timer = self.create_timer(HEAP_TRIM_PERIOD_S, release_free_heap)
         self._diag_last = (time.monotonic(), 0.0)
         self.get_logger().info(  # type: ignore[no-untyped-call]
             f"{loaded.scenario.name}: dt {self.dt:g} s, {self.steps_per_batch} steps per publication, "
