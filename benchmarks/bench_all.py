@@ -95,29 +95,10 @@ def per_step_line() -> Line:
                 "the fast step is O(DOFs) with ~12 ns per beam DOF plus O(wheels^2)")
 
 
-def reference_live_rtf(seconds: float = 2.0) -> float:
-    """RTF of the live event (engine + sensor models, no ROS) on the reference path: what a
-    node built on assemble-and-solve could reach at best."""
-    from vbi_ros.live.event import LiveEvent
-    from vbi_ros.scenario import build_config, load_scenario
-    from vbi_ros.sensors.catalogue import load_catalogue
-
-    config = build_config(load_scenario(bench_node.SCENARIO))
-    config = replace(config, options=replace(config.options, solver=SolverKind.REFERENCE))
-    cat = load_catalogue(None)
-    event = LiveEvent(config, cat, seed=0, noise=True)
-    steps = max(1, round(cat.publish_period / config.options.dt))
-    start = time.perf_counter()
-    event.start()
-    while event.t < seconds - 1e-9:
-        event.advance(steps)
-    return seconds / (time.perf_counter() - start)
-
-
 def node_line(duration: float) -> Line:
     cat = ROOT / "msgs_config" / "sensors.yaml"
     ceiling = bench_node.offline_rtf(cat, duration)
-    reference = reference_live_rtf()
+    reference = bench_node.offline_rtf(cat, 2.0, reference=True)
     rtf, count, size, lost = bench_node.node_rtf(cat, duration)
     return Line("bridge_solver RTF, default sensors + recorder, nothing lost", f"RTF {rtf:.1f}",
                 f"RTF {reference:.2f}", rtf / reference, "RTF >= 20, 0 lost", rtf >= 20.0 and lost == 0,

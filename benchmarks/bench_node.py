@@ -40,10 +40,17 @@ SCENARIO = REPO / "scenarios" / "e01_example.yaml"
 TARGET_RTF = 20.0
 
 
-def offline_rtf(catalogue: Path, duration: float) -> float:
+def offline_rtf(catalogue: Path | None, duration: float, reference: bool = False) -> float:
+    """RTF of the live event (engine + sensor models, no ROS) run offline; ``reference``:
+    on the reference solver path instead of the fast one."""
+    from dataclasses import replace
+
+    from vbi_ros.core.step_solvers import SolverKind
     from vbi_ros.live.event import LiveEvent
 
     config = build_config(load_scenario(SCENARIO))
+    if reference:
+        config = replace(config, options=replace(config.options, solver=SolverKind.REFERENCE))
     cat = load_catalogue(catalogue)
     event = LiveEvent(config, cat, seed=0, noise=True)
     steps = max(1, round(cat.publish_period / config.options.dt))
