@@ -1,7 +1,8 @@
 # vbi_ros topic and sensor catalogue, BATCHED variant for very fast streaming (rtf >> 20) or
 # slow consumers: accelerometers and vehicle IMUs are published as JointTrajectory batches
-# (one message per 50 ms publication) instead of one Imu message per sample, and there are no
-# axle detectors. Otherwise identical to sensors.yaml:
+# (one message per 50 ms publication) instead of one Imu message per sample, and the axle
+# detectors are the defaults (ad_left, ad_right, no timing jitter). Otherwise identical to
+# sensors.yaml:
 # every topic the nodes publish, with its message type,
 # QoS, rate, units and noise. The bridge_solver node reads its sensor layout from here (or from
 # a copy passed with the `sensors` parameter). Positions are given as fractions of the bridge

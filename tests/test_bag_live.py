@@ -13,6 +13,7 @@ log time = sim time at the start of the batch that emitted the sample >= header 
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -188,9 +189,9 @@ def test_live_e01_record_read_and_replay(ros_domain_id: int, tmp_path: Path) -> 
                cat.clock.topic: Clock}
     solver_topics = solver_publishers(ros_domain_id)
     assert set(watched) <= set(solver_topics)
-    # recorder: one subscription per topic (its /clock one feeds its timeline too); traffic:
-    # /clock; us: watched
-    wait_for = len(solver_topics) + 1 + len(watched)
+    # recorder: one subscription per topic + its timeline's /clock feed; traffic: /clock;
+    # us: watched
+    wait_for = len(solver_topics) + 2 + len(watched)
     bag = tmp_path / "e01"
     log = tmp_path / "launch.log"
     with listener(ros_domain_id) as lst:
@@ -307,7 +308,7 @@ def test_recorder_killed_mid_run_then_recovered(ros_domain_id: int, tmp_path: Pa
                 "-p", "flush_period:=0.2", "-p", "time_source:=sim", "-p", f"scenario:={E01}"]
     sol_args = ["-m", "vbi_ros.nodes.bridge_solver", "--ros-args", "-p", f"scenario:={E01}",
                 "-p", "rtf:=1.0", "-p", "duration:=3.0", "-p", "noise:=false",
-                "-p", f"wait_for_subscribers:={len(solver_topics)}"]  # the recorder's
+                "-p", f"wait_for_subscribers:={len(solver_topics) + 1}"]  # the recorder's
     with process(rec_args, rec_log) as recorder, process(sol_args, sol_log) as solver:
         deadline = time.monotonic() + 40
         while b"log times come from /clock" not in rec_log.read_bytes():
@@ -367,3 +368,30 @@ def test_nothing_is_lost_when_vehicles_leave_at_full_speed(ros_domain_id: int, t
         assert 1.0e9 < last < 3.5e9, topic
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["custom_data"]["vbi_ros.messages_dropped"] == "0"
+
+
+def test_vehicles_joining_mid_run_are_recorded_from_their_first_sample(
+        ros_domain_id: int, tmp_path: Path) -> None:
+    """Random traffic sent only 2 s of sim time ahead (about 0.1 s of wall time at rtf 0, less
+    than a recorder needs to discover new topics): bridge_solver holds each joining vehicle
+    until the recorder listens on its topics, so the bag still holds every message published."""
+    bag = tmp_path / "random"
+    log = tmp_path / "launch.log"
+    args = ["-m", "vbi_ros.cli.main", "launch", str(E01), "--rtf", "0", "--duration", "30",
+            "--record", str(bag), "--grace", "5", "--timeout", "90",
+            "--set", "traffic.mode=random", "--set", "traffic.lookahead=2.0",
+            "--set", "traffic.traffic_duration=30.0", "--set", "traffic.seed=4"]
+    with process(args, log) as launch:
+        assert launch.wait(timeout=100) == 0, log.read_text()[-4000:]
+    got, counts = read_rosbags(bag)
+    status = [s for _, m in got["/diagnostics"] for s in m.status if s.name == "bridge_solver"]
+    final = {kv.key: kv.value for kv in status[-1].values}
+    joined = [json.loads(m.data) for _, m in got["/ground_truth/vehicle_list"]]
+    late = [v for v in joined if v["join_time"] > 3.0]
+    assert len(late) >= 3  # vehicles that joined while the stream ran
+    solver = ("/clock", "/bridge/", "/vehicles/", "/ground_truth/")
+    assert sum(n for t, n in counts.items() if t.startswith(solver)) == int(final["messages_published"])
+    assert final["late_ticks"] == "0"
+    for v in late:  # first vehicle-state sample at the join (ground truth, no filter delay)
+        first = got[f"/ground_truth/vehicles/{v['name']}"][0][1]
+        assert stamp_ns(first.header.stamp) == pytest.approx(v["join_time"] * 1e9, abs=0.011e9)

@@ -131,7 +131,7 @@ def test_record_round_trip(ros_domain_id: int, tmp_path: Path) -> None:
         node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, 10)
         spin_until(executor, lambda: node.count_subscribers("/imu") >= 1
                    and node.count_subscribers("/strain") >= 1
-                   and node.count_subscribers("/clock") >= 1, 20.0, "recorder subscriptions", log)
+                   and node.count_subscribers("/clock") >= 2, 20.0, "recorder subscriptions", log)
         spin_for(executor, 0.3)
         start = time.monotonic()
         for k in range(n):
@@ -298,7 +298,7 @@ def test_kill9_then_recover(ros_domain_id: int, tmp_path: Path) -> None:
         pub = node.create_publisher(Float64MultiArray, "/strain", 10)
         pub_clock = node.create_publisher(Clock, "/clock", 10)
         spin_until(executor, lambda: node.count_subscribers("/strain") >= 1
-                   and node.count_subscribers("/clock") >= 1, 20.0, "recorder subscriptions", log)
+                   and node.count_subscribers("/clock") >= 2, 20.0, "recorder subscriptions", log)
         spin_for(executor, 0.3)
         for k in range(n):
             tick = Clock()
@@ -367,8 +367,9 @@ def test_format_code_does_not_import_rclpy() -> None:
 
 
 def test_clock_not_recorded_still_gives_sim_log_times(ros_domain_id: int, tmp_path: Path) -> None:
-    """/clock excluded from the bag: the recorder's own /clock feed (created at discovery with
-    the publisher's QoS) still gives every message the sim time of its publication."""
+    """/clock excluded from the bag and published best effort: the recorder adds a best-effort
+    feed to its timeline when it discovers such a publisher, and every message still gets the
+    sim time of its publication."""
     bag = tmp_path / "noclocktopic"
     log = tmp_path / "recorder.log"
     n = 120
@@ -376,9 +377,11 @@ def test_clock_not_recorded_still_gives_sim_log_times(ros_domain_id: int, tmp_pa
             "-p", "topics:=[/strain]", "-p", "time_source:=sim"]
     with ros_node("feeder") as (node, executor), process(args, log) as recorder:
         pub = node.create_publisher(Float64MultiArray, "/strain", 10)
-        pub_clock = node.create_publisher(Clock, "/clock", 10)
+        pub_clock = node.create_publisher(Clock, "/clock", QoSProfile(
+            depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        # its reliable feed (from the start) and the best-effort one (at discovery)
         spin_until(executor, lambda: node.count_subscribers("/strain") >= 1
-                   and node.count_subscribers("/clock") >= 1, 20.0, "recorder subscriptions", log)
+                   and node.count_subscribers("/clock") >= 2, 20.0, "recorder subscriptions", log)
         spin_for(executor, 0.3)
         for k in range(n):  # message k is published after tick k
             tick = Clock()

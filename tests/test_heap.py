@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -17,8 +18,8 @@ def rss_mb() -> float:
 
 
 def test_freed_heap_goes_back_to_the_os() -> None:
-    if not release_free_heap():
-        pytest.skip("not glibc: nothing to release")
+    if not release_free_heap() or os.environ.get("LD_PRELOAD"):
+        pytest.skip("not glibc's allocator: nothing to release")
     # 200 MB of 2 kB blocks (malloc'd, not pymalloc), every 50th kept: the heap cannot shrink
     # from its top, the pages in between are free but resident until trimmed.
     blocks = [bytes(2000) + bytes([k % 256]) for k in range(100_000)]

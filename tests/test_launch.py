@@ -181,6 +181,14 @@ def test_graph_with_recorder_rerun_and_overrides(tmp_path: Path,
         "mode": "spawn"}
 
 
+def test_random_traffic_does_not_wait_for_the_scenario_vehicle_count() -> None:
+    assert graph_for_scenario(E01).node("bridge_solver").parameters["wait_for_vehicles"] == 2
+    random = graph_for_scenario(E01, extra=["traffic.mode=random"])
+    assert random.node("bridge_solver").parameters["wait_for_vehicles"] == 0
+    chosen = graph_for_scenario(E01, extra=["traffic.mode=random", "bridge_solver.wait_for_vehicles=3"])
+    assert chosen.node("bridge_solver").parameters["wait_for_vehicles"] == 3
+
+
 @pytest.mark.parametrize(("kwargs", "message"), [
     ({"scenario_path": "no/such.yaml"}, "no such file"),
     ({"rtf": -1.0}, "rtf"),

@@ -307,4 +307,11 @@ def graph_for_scenario(
         primary=PRIMARY_NODE,
         execution=Execution.SINGLE_PROCESS if single_process else Execution.PROCESSES,
     )
-    return graph.with_overrides(extra)
+    graph = graph.with_overrides(extra)
+    # Random traffic injects no fixed number of vehicles before t = 0 (only those due within
+    # its lookahead): waiting for the scenario's count could wait for ever.
+    overridden = {parse_override(text)[:2] for text in extra}
+    if (graph.node(TRAFFIC).parameters.get("mode") == "random"
+            and (BRIDGE_SOLVER, "wait_for_vehicles") not in overridden):
+        graph = graph.with_parameter(BRIDGE_SOLVER, "wait_for_vehicles", 0)
+    return graph

@@ -132,6 +132,10 @@ class LiveEvent:
         """Vehicles queued but not yet in the event."""
         return len(self._queue)
 
+    def queued_before(self, t: float) -> list[str]:
+        """Names of the queued vehicles that join at or before ``t`` [s]."""
+        return [q.entry.name for q in self._queue if q.start_time <= t + 0.5 * self.dt]
+
     @property
     def vehicles_in_event(self) -> int:
         return len(self._entries)

@@ -38,14 +38,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
+from vbi_ros.bag.timesource import encode_clock
 from vbi_ros.errors import SolverError, VbiError
 from vbi_ros.launch.single_process import run_standalone
 from vbi_ros.live.event import LiveBatch, LiveEvent
 from vbi_ros.live.heap import release_free_heap
-from vbi_ros.bag.timesource import encode_clock
 from vbi_ros.nodes import messages
-from vbi_ros.nodes.serialize import ImuEncoder, encode_channels, to_ns
 from vbi_ros.nodes.qos import profile
+from vbi_ros.nodes.serialize import ImuEncoder, encode_channels, to_ns
 from vbi_ros.nodes.ros_support import declare_bool, declare_float, declare_int, declare_str
 from vbi_ros.scenario import build_config, load_scenario
 from vbi_ros.scenario.build import vehicle_entry
@@ -57,11 +57,13 @@ from vbi_ros.sensors.stream import Samples
 NODE_NAME = "bridge_solver"
 IMU_TYPE = "sensor_msgs/msg/Imu"
 ACK_WINDOW = 400
+"""Messages a publisher may have in flight (of its 1000-deep history) before waiting for acks."""
+JOIN_WAIT_S = 5.0
+"""Wall seconds a joining vehicle waits for subscribers on its topics (``wait_for_all_topics``)."""
 HEAP_TRIM_PERIOD_S = 60.0
 """Wall seconds between returns of freed heap memory to the OS (long streams)."""
 RETIRE_TIMEOUT_S = 10.0
 """Wall seconds a departed vehicle's publishers wait for acknowledgements before destruction."""
-"""Messages a publisher may have in flight (of its 1000-deep history) before waiting for acks."""
 _VEHICLE_ADAPTER: TypeAdapter[Any] = TypeAdapter(VehicleParameters)
 
 
@@ -106,6 +108,8 @@ class BridgeSolver(Node):
         self._started_wall: float | None = None
         self._finished = False
         self._stopped_wall: float | None = None  # monotonic time the run ended
+        self._run_started_wall: float | None = None  # monotonic time of t = 0 (pacing restarts aside)
+        self._gate_since: dict[str, float] = {}  # vehicle -> monotonic time it started waiting
         self._next_marker = (0.0, 0.0)  # (sim s, monotonic s) before which no markers go out
         self._sent = 0  # messages published on the stream topics (all but /diagnostics)
         self.exit_status = 0
@@ -261,7 +265,7 @@ class BridgeSolver(Node):
                     < self.wait_for_all_topics:
                 return
             self._publish(self.event.start())
-            self._started_wall = time.monotonic()
+            self._started_wall = self._run_started_wall = time.monotonic()
             self._pace_origin = 0.0
             self._publish_clock()
             return
@@ -270,7 +274,8 @@ class BridgeSolver(Node):
                 target = self._pace_origin + (time.monotonic() - self._started_wall) * self.rtf
                 batches = 0
                 while self.event.t + 0.5 * self.dt < target and not self._finished:
-                    self._run_batch()
+                    if not self._run_batch():
+                        break
                     batches += 1
                     if batches >= 50:  # stay responsive; fall behind visibly
                         self._late += 1
@@ -279,7 +284,8 @@ class BridgeSolver(Node):
                 # As fast as possible: several batches per tick keeps executor overhead low.
                 end = time.monotonic() + 0.02
                 while not self._finished and time.monotonic() < end:
-                    self._run_batch()
+                    if not self._run_batch():
+                        break
                     self._wait_for_acks()
         except SolverError as exc:
             self.get_logger().error(  # type: ignore[no-untyped-call]
@@ -289,19 +295,44 @@ class BridgeSolver(Node):
             self._end_run()
             self._publish_diagnostics()
 
-    def _run_batch(self) -> None:
+    def _run_batch(self) -> bool:
+        """Advance and publish one batch; False if it has to wait (see :meth:`_joiners_heard`)."""
         n = self.steps_per_batch
         if self.duration > 0:
             remaining = int(round((self.duration - self.event.t) / self.dt))
             if remaining <= 0:
                 self._end_run()
-                return
+                return False
             n = min(n, remaining)
+        if self.wait_for_all_topics and not self._joiners_heard(self.event.t + n * self.dt):
+            return False
         batch = self.event.advance(n)
         self._publish(batch)
         self._publish_clock()
         if self.duration > 0 and self.event.t >= self.duration - 0.5 * self.dt:
             self._end_run()
+        return True
+
+    def _joiners_heard(self, until: float) -> bool:
+        """With ``wait_for_all_topics``: whether every vehicle joining before ``until`` [s] has
+        that many subscribers on each of its topics (a recorder discovers a vehicle's topics
+        some time after it is queued; streaming it before would lose its first samples). A
+        vehicle waits at most :data:`JOIN_WAIT_S` wall seconds, then joins anyway (counted late)."""
+        now = time.monotonic()
+        for name in self.event.queued_before(until):
+            pubs = self._vehicle_pubs.get(name, {})
+            if all(p.get_subscription_count() >= self.wait_for_all_topics for p in pubs.values()):
+                self._gate_since.pop(name, None)
+                continue
+            since = self._gate_since.setdefault(name, now)
+            if now - since < JOIN_WAIT_S:
+                return False
+            if since > 0:  # give up once, and say so
+                self._late += 1
+                self._gate_since[name] = -1.0
+                self.get_logger().warn(  # type: ignore[no-untyped-call]
+                    f"vehicle {name} joins without subscribers on all its topics after {JOIN_WAIT_S:g} s")
+        return True
 
     def _end_run(self) -> None:
         self._finished = True
@@ -309,7 +340,8 @@ class BridgeSolver(Node):
             self._stopped_wall = time.monotonic()
 
     def _all_stream_pubs(self) -> list[Any]:
-        """Every publisher: the bridge's and those of the vehicles queued or in the event."""
+        """Every publisher: the bridge's, those of the vehicles queued or in the event, and
+        those of departed vehicles not yet destroyed."""
         return [*self._pubs.values(), self._clock_pub, self._diag_pub,
                 *(p for pubs in self._vehicle_pubs.values() for p in pubs.values()),
                 *(p for _, pubs in self._retiring for p in pubs)]
@@ -383,12 +415,12 @@ class BridgeSolver(Node):
             if retired:
                 self._retiring.append((time.monotonic() + RETIRE_TIMEOUT_S, retired))
 
-    def _destroy_retired(self, force: bool = False) -> None:
+    def _destroy_retired(self) -> None:
         """Destroy the publishers of departed vehicles whose samples are all acknowledged."""
         keep = []
         now = time.monotonic()
         for deadline, pubs in self._retiring:
-            if force or now >= deadline or all(
+            if now >= deadline or all(
                     p.wait_for_all_acked(Duration(seconds=0)) for p in pubs):
                 for pub in pubs:
                     self.destroy_publisher(pub)
@@ -429,7 +461,7 @@ class BridgeSolver(Node):
         achieved = (self.event.t - last_sim) / (now - last_wall) if now > last_wall else 0.0
         self._diag_last = (now, self.event.t)
         # Wall seconds from t = 0 to now, or to the end of the run once it has ended.
-        running = 0.0 if self._started_wall is None else (self._stopped_wall or now) - self._started_wall
+        running = 0.0 if self._run_started_wall is None else (self._stopped_wall or now) - self._run_started_wall
         level = 2 if self.exit_status else (1 if self._rejected or self._late else 0)
         message = self._last_error or ("running" if self._started_wall is not None else "waiting for vehicles")
         self._diag_pub.publish(messages.diagnostics(self.event.t, NODE_NAME, level, message, {

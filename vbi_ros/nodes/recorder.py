@@ -2,11 +2,12 @@
 
 Subscribes with raw (serialised) subscriptions to every topic matching the selection (names,
 regex, exclusions; re-checked every ``discovery_period`` s), requesting the QoS that connects to
-all publishers (rosbag2's rule). Callbacks drain their subscription's whole queue at once, and
-the loop pauses ``batch_wait`` s after each wake-up so that a burst is taken in one executor
-wake-up, not one per message (what limits a Python recorder is rclpy's wait-set rebuild, not
-taking messages); callbacks stamp the bytes with the log time and hand them
-to a bounded buffer; a writer thread writes the bag. A full buffer drops (and counts) messages
+all publishers (rosbag2's rule). Every ``poll_period`` s one timer takes everything queued on
+every subscription (the subscriptions are kept out of the executor's wait set): rclpy rebuilds
+its wait set over all subscriptions and their QoS event handlers at every wake-up, which costs
+far more than taking a message, so a Python recorder woken per message tops out early
+(``poll_period := 0`` gives that event-driven mode back). The bytes are stamped with the log
+time and handed to a bounded buffer; a writer thread writes the bag. A full buffer drops (and counts) messages
 instead of blocking. Drops, rates and the writer's state go to ``/diagnostics`` about once a
 second, and the totals are logged at the end.
 
@@ -32,8 +33,10 @@ from pathlib import Path
 import vbi_ros.nodes  # noqa: F401 - localhost discovery before rclpy
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from vbi_ros.bag.buffer import BoundedBuffer
@@ -56,6 +59,7 @@ from vbi_ros.bag.timesource import CLOCK_TOPIC, SimTimeline, TimeSource, decode_
 from vbi_ros.bag.topics import TopicFilter
 from vbi_ros.bag.writer import MiB, BagWriter, Compression, Provenance, TopicSpec, WriterOptions
 from vbi_ros.errors import VbiError
+from vbi_ros.nodes.polling import PolledGroup, take_all
 
 NODE_NAME = "recorder"
 DRAIN_MAX = 1000
@@ -82,7 +86,7 @@ class RecorderConfig:
     diagnostics_period_s: float
     flush_period_s: float
     queue_depth: int
-    batch_wait_s: float
+    poll_period_s: float
 
 
 def default_bag_name() -> str:
@@ -131,10 +135,10 @@ def load_config(node: Node) -> RecorderConfig:
     flush = declare_float(node, "flush_period", 1.0, "close the open chunk this often, s",
                           strictly_positive=True)
     depth = declare_int(node, "queue_depth", 1000, "subscription history depth", 1)
-    batch_wait = declare_float(node, "batch_wait", 0.005,
-                               "pause after each wake-up so bursts are taken together, s (0: off)")
-    if not 0.0 <= batch_wait <= 0.1:
-        raise BagError(f"parameter batch_wait = {batch_wait!r}: must be between 0 and 0.1 s")
+    poll_period = declare_float(node, "poll_period", 0.01,
+                                "take all queued messages this often, s (0: a callback per arrival)")
+    if not 0.0 <= poll_period <= 0.1:
+        raise BagError(f"parameter poll_period = {poll_period!r}: must be between 0 and 0.1 s")
     options = WriterOptions(
         compression=compression,  # type: ignore[arg-type]
         chunk_size=chunk_size,
@@ -160,7 +164,7 @@ def load_config(node: Node) -> RecorderConfig:
         diagnostics_period_s=diagnostics,
         flush_period_s=flush,
         queue_depth=depth,
-        batch_wait_s=batch_wait,
+        poll_period_s=poll_period,
     )
 
 
@@ -207,12 +211,18 @@ class Recorder:
         self._own_ns = node.get_namespace()
         if self._mode is not None:
             self._set_provenance(self._mode, "time_source parameter")
-        # The timeline is fed by the recorded /clock subscription, or, when /clock is not
-        # recorded, by one of its own; both are created at discovery with the QoS the
-        # publishers offer (reliable for bridge_solver), so no tick is lost: a best-effort feed
-        # that drops ticks would give the messages of the missing periods an earlier tick's time.
-        self._clock_feed: object | None = None
+        # Polled subscriptions: (subscription, what to do with the messages taken).
+        self._polled: list[tuple[object, Callable[[list[tuple[bytes, _Info]]], None]]] = []
+        self._polled_group = PolledGroup()
+        # The timeline's own /clock feed, from the start: reliable (bridge_solver, sim tools),
+        # plus a best-effort one if discovery finds a best-effort-only publisher. Ticks must
+        # not be lost: a message published in a missing tick's period would get an earlier
+        # tick's time. The recorded /clock subscription, if any, feeds the timeline too.
+        self._clock_feeds: dict[ReliabilityPolicy, object] = {}
+        self._add_clock_feed(ReliabilityPolicy.RELIABLE)
         self._all_subscriptions: list[tuple[object, Callable[[list[tuple[bytes, _Info]]], None]]] = []
+        if config.poll_period_s > 0:
+            node.create_timer(config.poll_period_s, self._poll)
         self._diag_pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._thread = threading.Thread(target=self._writer_loop, name="bag-writer", daemon=True)
         self._thread.start()
@@ -333,8 +343,11 @@ class Recorder:
     def _discover(self) -> None:
         if self.buffer.closed:
             return
-        if self._clock_feed is None and not self.config.topics.matches(CLOCK_TOPIC):
-            self._subscribe_clock_feed()
+        if ReliabilityPolicy.BEST_EFFORT not in self._clock_feeds:
+            offers = [i.qos_profile.reliability for i in self.node.get_publishers_info_by_topic(CLOCK_TOPIC)
+                      if not (i.node_name == self._own_name and i.node_namespace == self._own_ns)]
+            if ReliabilityPolicy.BEST_EFFORT in offers:
+                self._add_clock_feed(ReliabilityPolicy.BEST_EFFORT)
         for name, types in self.node.get_topic_names_and_types():
             if name in self._topic_ids or name in self._skipped or not self.config.topics.matches(name):
                 continue
@@ -348,22 +361,29 @@ class Recorder:
                 continue  # no publisher yet (or only ourselves, e.g. /diagnostics)
             self._subscribe(name, types[0], others)
 
-    def _subscribe_clock_feed(self) -> None:
-        """A /clock subscription for the timeline only (when /clock is not recorded)."""
-        infos = [i for i in self.node.get_publishers_info_by_topic(CLOCK_TOPIC)
-                 if not (i.node_name == self._own_name and i.node_namespace == self._own_ns)]
-        if not infos:
-            return
-        offered = tuple(from_rclpy_qos(i.qos_profile) for i in infos)
-        request = adapt_request_to_offers(offered, self.config.queue_depth)
+    def _add_clock_feed(self, reliability: ReliabilityPolicy) -> None:
         holder: list[object] = []
-        self._clock_feed = self.node.create_subscription(
-            Clock,
+        callback = self._make_clock_callback(holder)
+        feed = self.node.create_subscription(
             # rclpy passes the message info to two-argument callbacks; its stubs don't say so.
-            CLOCK_TOPIC, self._make_clock_callback(holder),  # type: ignore[arg-type]
-            to_rclpy_qos(request), raw=True,
+            Clock, CLOCK_TOPIC, callback,  # type: ignore[arg-type]
+            QoSProfile(depth=1000, reliability=reliability),  # type: ignore[no-untyped-call]
+            raw=True, callback_group=self._group(),
         )
-        holder.append(self._clock_feed)
+        holder.append(feed)
+        self._clock_feeds[reliability] = feed
+        self._polled.insert(0, (feed, self._on_clock_batch))  # ticks before data at every poll
+
+    def _group(self) -> CallbackGroup | None:
+        """The callback group of a new subscription: polled ones are never run by the executor."""
+        return self._polled_group if self.config.poll_period_s > 0 else None
+
+    def _poll(self) -> None:
+        """Take everything queued on every polled subscription, /clock feeds first."""
+        for sub, on_batch in self._polled:
+            items = take_all(sub, DRAIN_MAX)
+            if items:
+                on_batch(items)
 
     def _subscribe(self, name: str, type_name: str, infos: Sequence[object]) -> None:
         try:
@@ -386,8 +406,12 @@ class Recorder:
         holder: list[object] = []
         callback, batch = self._make_callback(tid, holder, clock=name == CLOCK_TOPIC)
         sub = self.node.create_subscription(msg_class, name, callback,  # type: ignore[arg-type]
-                                            to_rclpy_qos(request), raw=True)
+                                            to_rclpy_qos(request), raw=True, callback_group=self._group())
         holder.append(sub)
+        if name == CLOCK_TOPIC:
+            self._polled.insert(len(self._clock_feeds), (sub, batch))
+        else:
+            self._polled.append((sub, batch))
         self._subscriptions.append(sub)
         self._all_subscriptions.append((sub, batch))
         self.log.info(f"recording {name} [{type_name}] {request.reliability.value}/"
@@ -503,15 +527,16 @@ class Recorder:
     def finish(self) -> int:
         """Stop receiving, drain the buffer, close the bag, log the totals; exit status."""
         # What DDS has already delivered to our subscriptions is recorded too (ticks first).
-        if self._clock_feed is not None:
-            ticks = _drain([self._clock_feed], None, None)
+        for feed in self._clock_feeds.values():
+            ticks = take_all(feed, DRAIN_MAX)
             if ticks:
                 self._on_clock_batch(ticks)
         for sub, on_batch in self._all_subscriptions:
-            items = _drain([sub], None, None)
+            items = take_all(sub, DRAIN_MAX)
             if items:
                 on_batch(items)
         self._all_subscriptions.clear()
+        self._polled.clear()
         for sub in self._subscriptions:
             self.node.destroy_subscription(sub)  # type: ignore[arg-type]
         self._subscriptions.clear()
@@ -557,18 +582,8 @@ def _drain(holder: list[object], data: bytes | None, info: _Info | None) -> list
     """The message the executor took (if any) plus everything else queued on the subscription
     (up to :data:`DRAIN_MAX`): one executor wake-up per burst instead of one per message."""
     items: list[tuple[bytes, _Info]] = [] if data is None else [(data, info or {})]
-    sub = holder[0] if holder else None
-    if sub is None:
-        return items
-    try:
-        with sub.handle:  # type: ignore[attr-defined]
-            for _ in range(DRAIN_MAX):
-                got = sub.handle.take_message(sub.msg_type, True)  # type: ignore[attr-defined]
-                if got is None:
-                    break
-                items.append((got[0], got[1]))
-    except Exception:  # noqa: BLE001 - destroyed subscription/handle: keep what we have
-        pass
+    if holder:
+        items += take_all(holder[0], DRAIN_MAX)
     return items
 
 
@@ -588,11 +603,6 @@ def main(args: Sequence[str] | None = None) -> int:
             try:
                 while not stop.event.is_set() and not recorder.failed.is_set():
                     executor.spin_once(timeout_sec=0.1)
-                    if recorder.config.batch_wait_s:
-                        # Every wake-up rebuilds rclpy's wait set over all subscriptions (and
-                        # their QoS event handlers), which costs far more than taking one
-                        # message: a short pause lets a burst queue up and be taken at once.
-                        time.sleep(recorder.config.batch_wait_s)
             except KeyboardInterrupt:
                 pass
             if stop.signal_name:

@@ -27,9 +27,11 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
+from vbi_ros.bag.timesource import decode_clock
 from vbi_ros.errors import ScenarioError, VbiError
-from vbi_ros.nodes.qos import profile
 from vbi_ros.launch.single_process import run_standalone
+from vbi_ros.nodes.polling import PolledGroup, take_all
+from vbi_ros.nodes.qos import profile
 from vbi_ros.nodes.ros_support import declare_float, declare_int, declare_str
 from vbi_ros.scenario import load_scenario
 from vbi_ros.sensors.catalogue import load_catalogue
@@ -80,7 +82,10 @@ class Traffic(Node):
         self._pending.sort(key=lambda item: item[0])
         self.sent = 0
         self._t = 0.0
-        self.create_subscription(Clock, "/clock", self._on_clock, profile("clock"))
+        # Sim time: polled with the send timer, not a callback per tick (at high real-time
+        # factors /clock ticks hundreds of times a second; only the latest matters here).
+        self._clock_sub = self.create_subscription(Clock, "/clock", lambda _raw: None, profile("clock"),
+                                                   raw=True, callback_group=PolledGroup())
         self.create_timer(0.05, self._send_due)
         self.get_logger().info(  # type: ignore[no-untyped-call]
             f"{self.mode}: {len(self._pending)} vehicles to inject")
@@ -90,10 +95,10 @@ class Traffic(Node):
         start, entry = injection(tv)
         return start, entry, to_ground_truth(tv)
 
-    def _on_clock(self, msg: Clock) -> None:
-        self._t = msg.clock.sec + msg.clock.nanosec * 1e-9
-
     def _send_due(self) -> None:
+        ticks = take_all(self._clock_sub)
+        if ticks:
+            self._t = decode_clock(ticks[-1][0]) * 1e-9
         while self._pending and self._pending[0][0] <= self._t + self.lookahead:
             start, entry, truth = self._pending.pop(0)
             self._inject.publish(String(data=json.dumps({"vehicle": entry, "start_time": start})))
