@@ -116,7 +116,7 @@ def main() -> int:
     parser.add_argument("--domain", type=int, default=int(os.environ.get("VBI_BAG_DOMAIN", "61")))
     args = parser.parse_args()
     jobs = {
-        "e01": dict(rtf=0.0, duration=1.6, traffic=None),
+        "e01": dict(rtf=1.0, duration=1.6, traffic=None),
         # rtf 1: vehicles join over time, and their topics must be discovered while they run
         "random_traffic": dict(rtf=1.0, duration=4.0, traffic=RANDOM_TRAFFIC),
     }

@@ -101,7 +101,8 @@ ground_truth:
     topic: /ground_truth/markers
     qos: sensor_stream
     rate: 20.0                                  # Hz of sim time
-    max_wall_rate: 30.0                         # and at most 30 per wall second (visualisation only)
+    max_wall_rate: 0.0                          # per wall second at most (0 = no limit; e.g. 30 to
+                                                # thin live-only views of runs far faster than real time)
     deflection_scale: 200.0
   vehicles_list:
     type: std_msgs/msg/String                   # JSON, one message per vehicle that entered

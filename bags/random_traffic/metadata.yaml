@@ -5,22 +5,8 @@ rosbag2_bagfile_information:
     nanoseconds: 4000000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 5983
+  message_count: 4158
   topics_with_message_count:
-  - topic_metadata:
-      name: /traffic/ground_truth
-      type: std_msgs/msg/String
-      serialization_format: cdr
-      offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: transient_local\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
-      type_description_hash: RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-    message_count: 3
-  - topic_metadata:
-      name: /traffic/inject
-      type: std_msgs/msg/String
-      serialization_format: cdr
-      offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: transient_local\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
-      type_description_hash: RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
-    message_count: 3
   - topic_metadata:
       name: /bridge/accelerometers/acc_3l4/imu
       type: sensor_msgs/msg/Imu
@@ -55,21 +41,21 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
       type_description_hash: RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
-    message_count: 384
+    message_count: 79
   - topic_metadata:
       name: /bridge/strain
       type: trajectory_msgs/msg/JointTrajectory
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
       type_description_hash: RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
-    message_count: 399
+    message_count: 82
   - topic_metadata:
       name: /clock
       type: rosgraph_msgs/msg/Clock
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
       type_description_hash: RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-    message_count: 404
+    message_count: 83
   - topic_metadata:
       name: /diagnostics
       type: diagnostic_msgs/msg/DiagnosticArray
@@ -104,63 +90,77 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
       type_description_hash: RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
-    message_count: 227
+    message_count: 47
   - topic_metadata:
       name: /ground_truth/vehicles/car_1
       type: trajectory_msgs/msg/JointTrajectory
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
       type_description_hash: RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
-    message_count: 169
+    message_count: 35
   - topic_metadata:
       name: /ground_truth/vehicles/car_2
       type: trajectory_msgs/msg/JointTrajectory
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
       type_description_hash: RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
-    message_count: 168
+    message_count: 34
+  - topic_metadata:
+      name: /traffic/ground_truth
+      type: std_msgs/msg/String
+      serialization_format: cdr
+      offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: transient_local\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
+      type_description_hash: RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
+    message_count: 3
+  - topic_metadata:
+      name: /traffic/inject
+      type: std_msgs/msg/String
+      serialization_format: cdr
+      offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: transient_local\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
+      type_description_hash: RIHS01_df668c740482bbd48fb39d76a70dfd4bd59db1288021743503259e948f6b1a18
+    message_count: 3
   - topic_metadata:
       name: /vehicles/car_0/axle_acceleration
       type: trajectory_msgs/msg/JointTrajectory
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
       type_description_hash: RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
-    message_count: 227
+    message_count: 47
   - topic_metadata:
       name: /vehicles/car_0/imu
       type: sensor_msgs/msg/Imu
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
       type_description_hash: RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b
-    message_count: 454
+    message_count: 458
   - topic_metadata:
       name: /vehicles/car_1/axle_acceleration
       type: trajectory_msgs/msg/JointTrajectory
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
       type_description_hash: RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
-    message_count: 169
+    message_count: 35
   - topic_metadata:
       name: /vehicles/car_1/imu
       type: sensor_msgs/msg/Imu
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
       type_description_hash: RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b
-    message_count: 338
+    message_count: 344
   - topic_metadata:
       name: /vehicles/car_2/axle_acceleration
       type: trajectory_msgs/msg/JointTrajectory
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
       type_description_hash: RIHS01_179b33eba59d676f6d967ac71fe35e7ca2f64b2f3928f4a018cec115e213796e
-    message_count: 168
+    message_count: 34
   - topic_metadata:
       name: /vehicles/car_2/imu
       type: sensor_msgs/msg/Imu
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
       type_description_hash: RIHS01_7d9a00ff131080897a5ec7e26e315954b8eae3353c3f995c55faf71574000b5b
-    message_count: 336
+    message_count: 340
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -171,12 +171,12 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 0
     duration:
       nanoseconds: 4000000000
-    message_count: 5983
+    message_count: 4158
   custom_data:
     vbi_ros.version: 0.1.0
     vbi_ros.time_source: sim
     vbi_ros.scenario: e01_example.yaml
     vbi_ros.time_source_reason: /clock is published
     vbi_ros.messages_dropped: '0'
-    vbi_ros.messages_received: '5983'
+    vbi_ros.messages_received: '4158'
   ros_distro: jazzy

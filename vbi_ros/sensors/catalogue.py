@@ -120,10 +120,11 @@ class VehicleSensors(_Strict):
 
 class MarkerTopic(RatedTopic):
     """Visualisation markers: ``rate`` Hz of sim time, and at most ``max_wall_rate`` per wall
-    second (0 = no limit), so that runs far faster than real time do not spend their time on
-    3D scenes nobody can watch at that rate (the data is on ``bridge_shape``)."""
+    second (0 = no limit, the default: a recorded bag has the scene at ``rate`` for playback).
+    A limit spares runs far faster than real time 3D scenes nobody watches at that rate
+    (a MarkerArray costs ~0.35 ms; the data is on ``bridge_shape``)."""
 
-    max_wall_rate: Annotated[float, Field(ge=0)] = 30.0
+    max_wall_rate: Annotated[float, Field(ge=0)] = 0.0
 
 
 class GroundTruth(_Strict):
