@@ -2,8 +2,8 @@
 
 rclpy's executors rebuild their wait set over every subscription, timer and QoS event
 handler of a node at each wake-up; with a callback per message that costs far more than the
-message (a Python recorder woken per message topped out at about 18 000 messages per second
-here, one that polls every few milliseconds passes 23 000 with CPU to spare). A subscription
+message (with bridge_solver streaming E01 into a recorder, RTF 24–27 with a callback per
+arrival against 31–33 with the recorder polling every 10 ms, on 2 cores). A subscription
 created in a :class:`PolledGroup` is never put in the executor's wait set (nor are its event
 handlers): its owner takes everything queued with :func:`take_all` from a timer. Queued
 messages wait in the subscription's history (``depth``), which must hold what arrives between
