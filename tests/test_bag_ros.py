@@ -25,6 +25,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.context import Context
+from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -396,3 +397,30 @@ def test_clock_not_recorded_still_gives_sim_log_times(ros_domain_id: int, tmp_pa
         got = [(t, reader.deserialize(raw, c.msgtype).data[0]) for c, t, raw in reader.messages()]
     assert [v for _, v in got] == [float(k) for k in range(n)]
     assert [t for t, _ in got] == [T0 + k * 5_000_000 for k in range(n)]
+
+
+def test_topic_whose_publishers_leave_and_come_back_stays_one_bag_topic(
+        ros_domain_id: int, tmp_path: Path) -> None:
+    """A topic without publishers (a departed vehicle) is unsubscribed after a while, and
+    subscribed again when a publisher returns: one bag topic, every message, in order."""
+    bag = tmp_path / "comeback"
+    log = tmp_path / "recorder.log"
+    args = ["-m", "vbi_ros.nodes.recorder", "--ros-args", "-p", f"output:={bag}",
+            "-p", "topics:=[/strain]", "-p", "time_source:=system", "-p", "discovery_period:=0.2"]
+    with ros_node("comeback") as (node, executor), process(args, log) as recorder:
+        for round_ in range(2):
+            pub = node.create_publisher(Float64MultiArray, "/strain", RELIABLE)
+            spin_until(executor, lambda: pub.get_subscription_count() >= 1, 20.0, "recorder", log)
+            spin_for(executor, 0.3)
+            for k in range(20):
+                pub.publish(Float64MultiArray(data=[100.0 * round_ + k]))
+            assert pub.wait_for_all_acked(Duration(seconds=5))
+            node.destroy_publisher(pub)
+            # gone for longer than the recorder keeps an orphaned subscription
+            spin_until(executor, lambda: node.count_subscribers("/strain") == 0, 20.0,
+                       "recorder to unsubscribe", log)
+        assert stop(recorder) == 0, log.read_text()
+    with AnyReader([bag], default_typestore=TS) as reader:
+        assert [c.topic for c in reader.connections] == ["/strain"]
+        values = [reader.deserialize(raw, c.msgtype).data[0] for c, _, raw in reader.messages()]
+    assert values == [float(k) for k in range(20)] + [100.0 + k for k in range(20)]

@@ -181,10 +181,23 @@ def test_graph_with_recorder_rerun_and_overrides(tmp_path: Path,
         "mode": "spawn"}
 
 
-def test_random_traffic_does_not_wait_for_the_scenario_vehicle_count() -> None:
+def test_random_traffic_waits_for_the_vehicles_sent_before_t0() -> None:
+    """Random traffic: the solver waits for the vehicles the traffic node sends at t = 0 (those
+    starting within its lookahead), not for the scenario's vehicle count."""
+    from vbi_ros.traffic.catalogue import load_catalogue
+    from vbi_ros.traffic.defaults import default_spec, injection
+    from vbi_ros.traffic.random_traffic import generate
+
     assert graph_for_scenario(E01).node("bridge_solver").parameters["wait_for_vehicles"] == 2
-    random = graph_for_scenario(E01, extra=["traffic.mode=random"])
-    assert random.node("bridge_solver").parameters["wait_for_vehicles"] == 0
+    for seed, lookahead in ((0, 30.0), (3, 60.0), (3, 0.5)):
+        graph = graph_for_scenario(E01, extra=["traffic.mode=random", f"traffic.seed={seed}",
+                                               f"traffic.lookahead={lookahead}"])
+        starts = [injection(tv)[0] for tv in generate(
+            default_spec(25.0, {"left_to_right": 600.0, "right_to_left": 600.0}, 600.0, seed),
+            load_catalogue())]
+        want = sum(1 for t in starts if t <= lookahead)
+        assert graph.node("bridge_solver").parameters["wait_for_vehicles"] == want
+        assert want < len(starts)
     chosen = graph_for_scenario(E01, extra=["traffic.mode=random", "bridge_solver.wait_for_vehicles=3"])
     assert chosen.node("bridge_solver").parameters["wait_for_vehicles"] == 3
 

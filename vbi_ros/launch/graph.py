@@ -308,10 +308,16 @@ def graph_for_scenario(
         execution=Execution.SINGLE_PROCESS if single_process else Execution.PROCESSES,
     )
     graph = graph.with_overrides(extra)
-    # Random traffic injects no fixed number of vehicles before t = 0 (only those due within
-    # its lookahead): waiting for the scenario's count could wait for ever.
+    # Random traffic sends before t = 0 the vehicles that start within its lookahead, not the
+    # scenario's: the solver waits for exactly those (none would start late, and it cannot
+    # wait for ever for vehicles that never come).
     overridden = {parse_override(text)[:2] for text in extra}
-    if (graph.node(TRAFFIC).parameters.get("mode") == "random"
-            and (BRIDGE_SOLVER, "wait_for_vehicles") not in overridden):
-        graph = graph.with_parameter(BRIDGE_SOLVER, "wait_for_vehicles", 0)
+    traffic = graph.node(TRAFFIC).parameters
+    if traffic.get("mode") == "random" and (BRIDGE_SOLVER, "wait_for_vehicles") not in overridden:
+        from vbi_ros.scenario import load_scenario
+        from vbi_ros.traffic.defaults import RandomTrafficParameters, sent_before_start
+
+        length = load_scenario(scenario).scenario.bridge.length
+        count = sent_before_start(RandomTrafficParameters.from_mapping(traffic), length)
+        graph = graph.with_parameter(BRIDGE_SOLVER, "wait_for_vehicles", count)
     return graph

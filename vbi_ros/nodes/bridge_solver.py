@@ -110,6 +110,7 @@ class BridgeSolver(Node):
         self._stopped_wall: float | None = None  # monotonic time the run ended
         self._run_started_wall: float | None = None  # monotonic time of t = 0 (pacing restarts aside)
         self._gate_since: dict[str, float] = {}  # vehicle -> monotonic time it started waiting
+        self._gave_up: set[str] = set()  # vehicles that waited JOIN_WAIT_S and joined anyway
         self._next_marker = (0.0, 0.0)  # (sim s, monotonic s) before which no markers go out
         self._sent = 0  # messages published on the stream topics (all but /diagnostics)
         self.exit_status = 0
@@ -304,7 +305,8 @@ class BridgeSolver(Node):
                 self._end_run()
                 return False
             n = min(n, remaining)
-        if self.wait_for_all_topics and not self._joiners_heard(self.event.t + n * self.dt):
+        if self.wait_for_all_topics and not self._joiners_heard():
+            time.sleep(0.005)  # held for a subscriber's discovery: do not spin the core it needs
             return False
         batch = self.event.advance(n)
         self._publish(batch)
@@ -313,25 +315,31 @@ class BridgeSolver(Node):
             self._end_run()
         return True
 
-    def _joiners_heard(self, until: float) -> bool:
-        """With ``wait_for_all_topics``: whether every vehicle joining before ``until`` [s] has
+    def _joiners_heard(self) -> bool:
+        """With ``wait_for_all_topics``: whether every vehicle that joins in the next batch has
         that many subscribers on each of its topics (a recorder discovers a vehicle's topics
         some time after it is queued; streaming it before would lose its first samples). A
         vehicle waits at most :data:`JOIN_WAIT_S` wall seconds, then joins anyway (counted late)."""
         now = time.monotonic()
-        for name in self.event.queued_before(until):
+        waiting = False
+        for name in self.event.queued_before(self.event.t):  # what advance() joins first
             pubs = self._vehicle_pubs.get(name, {})
             if all(p.get_subscription_count() >= self.wait_for_all_topics for p in pubs.values()):
-                self._gate_since.pop(name, None)
                 continue
             since = self._gate_since.setdefault(name, now)
             if now - since < JOIN_WAIT_S:
-                return False
-            if since > 0:  # give up once, and say so
+                waiting = True
+            elif name not in self._gave_up:
+                self._gave_up.add(name)
                 self._late += 1
-                self._gate_since[name] = -1.0
                 self.get_logger().warn(  # type: ignore[no-untyped-call]
                     f"vehicle {name} joins without subscribers on all its topics after {JOIN_WAIT_S:g} s")
+        if waiting:
+            return False
+        if self._gate_since:  # held: the wait is not lag, restart the pacing from here
+            self._gate_since.clear()
+            self._gave_up.clear()
+            self._restart_pacing()
         return True
 
     def _end_run(self) -> None:

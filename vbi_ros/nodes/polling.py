@@ -15,6 +15,7 @@ from __future__ import annotations
 from typing import Any
 
 from rclpy.callback_groups import CallbackGroup
+from rclpy.exceptions import InvalidHandle
 
 Taken = list[tuple[Any, dict[str, object]]]
 """(message or bytes for raw subscriptions, message info) pairs."""
@@ -24,7 +25,8 @@ TAKE_MAX = 10_000
 
 
 class PolledGroup(CallbackGroup):
-    """A callback group whose entities the executor never waits on or runs."""
+    """A callback group whose entities the executor never waits on or runs (their QoS event
+    handlers neither: rclpy's incompatible-QoS warnings do not appear for them)."""
 
     def can_execute(self, entity: object) -> bool:
         return False
@@ -47,6 +49,6 @@ def take_all(subscription: Any, limit: int = TAKE_MAX) -> Taken:
                 if got is None:
                     break
                 items.append((got[0], got[1]))
-    except Exception:  # noqa: BLE001 - destroyed subscription/handle: keep what we have
+    except InvalidHandle:  # destroyed subscription: keep what we have
         pass
     return items

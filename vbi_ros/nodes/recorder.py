@@ -64,6 +64,8 @@ from vbi_ros.nodes.polling import PolledGroup, take_all
 NODE_NAME = "recorder"
 DRAIN_MAX = 1000
 """Most messages one callback takes from its subscription's queue after the first."""
+ORPHAN_AFTER_S = 2.0
+"""A recorded topic without publishers is unsubscribed once its subscription is this old (s)."""
 SETTLE_AFTER_S = 0.25
 """A message still waiting for a later /clock tick after this long (wall) gets the last tick."""
 
@@ -188,6 +190,11 @@ class Recorder:
         self.writer = BagWriter(config.output, config.writer)  # raises before anything starts
         self.buffer: BoundedBuffer[_Item] = BoundedBuffer(config.buffer_messages, config.buffer_bytes)
         self._topic_ids: dict[str, int] = {}
+        # Recorded topic -> (subscription, its batch handler, monotonic creation time); topics
+        # whose publishers have all gone (a departed vehicle) are unsubscribed ("dormant") and
+        # subscribed again, under the same bag topic, if publishers come back.
+        self._by_topic: dict[str, tuple[object, Callable[[list[tuple[bytes, _Info]]], None], float]] = {}
+        self._dormant: set[str] = set()
         self._topic_names: list[str] = []
         self._received: list[int] = []
         self._skipped: set[str] = set()
@@ -343,13 +350,15 @@ class Recorder:
     def _discover(self) -> None:
         if self.buffer.closed:
             return
+        self._retire_orphans()
         if ReliabilityPolicy.BEST_EFFORT not in self._clock_feeds:
             offers = [i.qos_profile.reliability for i in self.node.get_publishers_info_by_topic(CLOCK_TOPIC)
                       if not (i.node_name == self._own_name and i.node_namespace == self._own_ns)]
             if ReliabilityPolicy.BEST_EFFORT in offers:
                 self._add_clock_feed(ReliabilityPolicy.BEST_EFFORT)
         for name, types in self.node.get_topic_names_and_types():
-            if name in self._topic_ids or name in self._skipped or not self.config.topics.matches(name):
+            if (name in self._topic_ids and name not in self._dormant) or name in self._skipped \
+                    or not self.config.topics.matches(name):
                 continue
             if len(types) != 1:
                 self._skip(name, f"several types {types}")
@@ -360,6 +369,24 @@ class Recorder:
             if not others:
                 continue  # no publisher yet (or only ourselves, e.g. /diagnostics)
             self._subscribe(name, types[0], others)
+
+    def _retire_orphans(self) -> None:
+        """Unsubscribe from topics that have had no publisher for a while (after taking what
+        is queued): a long random-traffic recording would otherwise keep, and poll, three
+        subscriptions of every vehicle that ever crossed."""
+        now = time.monotonic()
+        for name, (sub, on_batch, created) in list(self._by_topic.items()):
+            if name == CLOCK_TOPIC or now - created < ORPHAN_AFTER_S or self.node.count_publishers(name) > 0:
+                continue
+            items = take_all(sub, DRAIN_MAX)
+            if items:
+                on_batch(items)
+            del self._by_topic[name]
+            self._polled = [(s, b) for s, b in self._polled if s is not sub]
+            self._all_subscriptions = [(s, b) for s, b in self._all_subscriptions if s is not sub]
+            self._subscriptions = [s for s in self._subscriptions if s is not sub]
+            self.node.destroy_subscription(sub)  # type: ignore[arg-type]
+            self._dormant.add(name)
 
     def _add_clock_feed(self, reliability: ReliabilityPolicy) -> None:
         holder: list[object] = []
@@ -372,7 +399,9 @@ class Recorder:
         )
         holder.append(feed)
         self._clock_feeds[reliability] = feed
-        self._polled.insert(0, (feed, self._on_clock_batch))  # ticks before data at every poll
+        # Ticks before data at every poll, the reliable feed first (a best-effort feed may drop
+        # ticks, and a tick older than the newest one known is ignored).
+        self._polled.insert(len(self._clock_feeds) - 1, (feed, self._on_clock_batch))
 
     def _group(self) -> CallbackGroup | None:
         """The callback group of a new subscription: polled ones are never run by the executor."""
@@ -396,12 +425,16 @@ class Recorder:
         type_hash = definition.type_hash or str(getattr(infos[0], "topic_type_hash", "") or "")
         if not type_hash.startswith("RIHS01_"):
             type_hash = definition.type_hash
-        spec = TopicSpec(name, type_name, definition, offered, type_hash)
-        tid = len(self._topic_names)
-        self._topic_ids[name] = tid
-        self._topic_names.append(name)
-        self._received.append(0)
-        self.buffer.put_control(spec)
+        if name in self._dormant:  # its publishers came back: same bag topic as before
+            self._dormant.discard(name)
+            tid = self._topic_ids[name]
+        else:
+            spec = TopicSpec(name, type_name, definition, offered, type_hash)
+            tid = len(self._topic_names)
+            self._topic_ids[name] = tid
+            self._topic_names.append(name)
+            self._received.append(0)
+            self.buffer.put_control(spec)
         request = adapt_request_to_offers(offered, self.config.queue_depth)
         holder: list[object] = []
         callback, batch = self._make_callback(tid, holder, clock=name == CLOCK_TOPIC)
@@ -414,6 +447,7 @@ class Recorder:
             self._polled.append((sub, batch))
         self._subscriptions.append(sub)
         self._all_subscriptions.append((sub, batch))
+        self._by_topic[name] = (sub, batch, time.monotonic())
         self.log.info(f"recording {name} [{type_name}] {request.reliability.value}/"
                       f"{request.durability.value}")
 
@@ -528,12 +562,10 @@ class Recorder:
         """Stop receiving, drain the buffer, close the bag, log the totals; exit status."""
         # What DDS has already delivered to our subscriptions is recorded too (ticks first).
         for feed in self._clock_feeds.values():
-            ticks = take_all(feed, DRAIN_MAX)
-            if ticks:
+            while ticks := take_all(feed, DRAIN_MAX):
                 self._on_clock_batch(ticks)
         for sub, on_batch in self._all_subscriptions:
-            items = take_all(sub, DRAIN_MAX)
-            if items:
+            while items := take_all(sub, DRAIN_MAX):
                 on_batch(items)
         self._all_subscriptions.clear()
         self._polled.clear()

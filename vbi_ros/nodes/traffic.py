@@ -36,7 +36,7 @@ from vbi_ros.nodes.ros_support import declare_float, declare_int, declare_str
 from vbi_ros.scenario import load_scenario
 from vbi_ros.sensors.catalogue import load_catalogue
 from vbi_ros.traffic.catalogue import load_catalogue as load_vehicles
-from vbi_ros.traffic.defaults import DEFAULT_MIX, default_spec, injection
+from vbi_ros.traffic.defaults import RandomTrafficParameters, injection
 from vbi_ros.traffic.random_traffic import TrafficVehicle, generate, to_ground_truth
 
 NODE_NAME = "traffic"
@@ -49,14 +49,19 @@ class Traffic(Node):
         super().__init__(name, **kwargs)
         scenario = declare_str(self, "scenario", "", "scenario YAML file (bridge length, schedule)")
         self.mode = declare_str(self, "mode", "schedule", "schedule | random")
-        flow_ltr = declare_float(self, "flow_left_to_right", 600.0, "veh/h")
-        flow_rtl = declare_float(self, "flow_right_to_left", 600.0, "veh/h")
-        duration = declare_float(self, "traffic_duration", 600.0, "s of arrivals", strictly_positive=True)
-        seed = declare_int(self, "seed", 0, "random seed")
-        mix = declare_str(self, "class_mix", DEFAULT_MIX, "class:probability,...")
-        approach = declare_float(self, "approach", 50.0, "m before the bridge at which vehicles appear")
-        min_headway = declare_float(self, "min_headway", 1.0, "s between arrivals in one direction")
-        self.lookahead = declare_float(self, "lookahead", 30.0, "s of sim time sent in advance")
+        d = RandomTrafficParameters()
+        random = RandomTrafficParameters(
+            flow_left_to_right=declare_float(self, "flow_left_to_right", d.flow_left_to_right, "veh/h"),
+            flow_right_to_left=declare_float(self, "flow_right_to_left", d.flow_right_to_left, "veh/h"),
+            traffic_duration=declare_float(self, "traffic_duration", d.traffic_duration, "s of arrivals",
+                                           strictly_positive=True),
+            seed=declare_int(self, "seed", d.seed, "random seed"),
+            class_mix=declare_str(self, "class_mix", d.class_mix, "class:probability,..."),
+            approach=declare_float(self, "approach", d.approach, "m before the bridge at which vehicles appear"),
+            min_headway=declare_float(self, "min_headway", d.min_headway, "s between arrivals in one direction"),
+            lookahead=declare_float(self, "lookahead", d.lookahead, "s of sim time sent in advance"),
+        )
+        self.lookahead = random.lookahead
         sensors = declare_str(self, "sensors", "", "topic catalogue YAML ('' = msgs_config)")
         if not scenario:
             raise VbiError("parameter scenario: required (path of a scenario YAML file)")
@@ -72,9 +77,7 @@ class Traffic(Node):
                          "source": "scenario"}
                 self._pending.append((0.0, entry, truth))
         elif self.mode == "random":
-            spec = default_spec(loaded.scenario.bridge.length,
-                                {"left_to_right": flow_ltr, "right_to_left": flow_rtl}, duration,
-                                seed, mix, approach, min_headway)
+            spec = random.spec(loaded.scenario.bridge.length)
             for tv in generate(spec, load_vehicles()):
                 self._pending.append(self._random_item(tv))
         else:

@@ -7,6 +7,7 @@ traffic from the same parameters. Speeds in m/s, flows in veh/h.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass, fields
 from typing import Any
 
 from vbi_ros.errors import ScenarioError
@@ -57,3 +58,39 @@ def injection(tv: TrafficVehicle) -> tuple[float, dict[str, Any]]:
     if tv.start_time >= 0:
         return tv.start_time, dict(tv.entry)
     return 0.0, scenario_vehicle(tv, 0.0)
+
+
+@dataclass(frozen=True)
+class RandomTrafficParameters:
+    """The traffic node's random-mode parameters (its ROS parameter names) and defaults."""
+
+    flow_left_to_right: float = 600.0  # veh/h
+    flow_right_to_left: float = 600.0  # veh/h
+    traffic_duration: float = 600.0  # s of arrivals
+    seed: int = 0
+    class_mix: str = DEFAULT_MIX
+    approach: float = 50.0  # m before the bridge at which vehicles appear
+    min_headway: float = 1.0  # s between arrivals in one direction
+    lookahead: float = 30.0  # s of sim time a vehicle is sent before it starts
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, object]) -> RandomTrafficParameters:
+        """The parameters among ``values`` (other keys ignored), defaults for the rest."""
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in values.items() if k in names})  # type: ignore[arg-type]
+
+    def spec(self, bridge_length: float) -> RandomTrafficSpec:
+        return default_spec(bridge_length, {"left_to_right": float(self.flow_left_to_right),
+                                            "right_to_left": float(self.flow_right_to_left)},
+                            float(self.traffic_duration), int(self.seed), self.class_mix,
+                            float(self.approach), float(self.min_headway))
+
+
+def sent_before_start(params: RandomTrafficParameters, bridge_length: float) -> int:
+    """How many vehicles the traffic node sends at t = 0 (those starting within its lookahead):
+    what bridge_solver must wait for before it starts, so that no vehicle starts late."""
+    from vbi_ros.traffic.catalogue import load_catalogue
+    from vbi_ros.traffic.random_traffic import generate
+
+    return sum(1 for tv in generate(params.spec(bridge_length), load_catalogue())
+               if injection(tv)[0] <= params.lookahead)
