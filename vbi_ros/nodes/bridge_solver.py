@@ -13,7 +13,8 @@ Parameters (validated; bad values are rejected with a clear reason):
   vehicles) · wait_for_vehicles (int, 0: wait for that many injections before t = 0) ·
   wait_for_subscribers (int, 0: wait until that many subscriptions are matched, summed over
   the published topics) · wait_for_all_topics (int, 0: wait until every bridge topic has that
-  many subscribers; the launcher sets 1 when recording) · leave_distance (double, 10 m past the bridge) · publish_period
+  many subscribers, and hold each vehicle that joins later until its topics have them too, at
+  most 5 s; the launcher sets 1 when recording) · leave_distance (double, 10 m past the bridge) · publish_period
   (double s; 0 = catalogue).
 """
 
