@@ -64,6 +64,8 @@ from vbi_ros.nodes.polling import PolledGroup, take_all
 NODE_NAME = "recorder"
 DRAIN_MAX = 1000
 """Most messages one callback takes from its subscription's queue after the first."""
+FINISH_ROUNDS = 20
+"""Most :data:`DRAIN_MAX`-sized takes per subscription when the recorder stops."""
 ORPHAN_AFTER_S = 2.0
 """A recorded topic without publishers is unsubscribed once its subscription is this old (s)."""
 SETTLE_AFTER_S = 0.25
@@ -561,11 +563,16 @@ class Recorder:
     def finish(self) -> int:
         """Stop receiving, drain the buffer, close the bag, log the totals; exit status."""
         # What DDS has already delivered to our subscriptions is recorded too (ticks first).
+        # (a bounded number of rounds: a publisher may still be sending)
         for feed in self._clock_feeds.values():
-            while ticks := take_all(feed, DRAIN_MAX):
+            for _ in range(FINISH_ROUNDS):
+                if not (ticks := take_all(feed, DRAIN_MAX)):
+                    break
                 self._on_clock_batch(ticks)
         for sub, on_batch in self._all_subscriptions:
-            while items := take_all(sub, DRAIN_MAX):
+            for _ in range(FINISH_ROUNDS):
+                if not (items := take_all(sub, DRAIN_MAX)):
+                    break
                 on_batch(items)
         self._all_subscriptions.clear()
         self._polled.clear()
