@@ -59,6 +59,8 @@ NODE_NAME = "bridge_solver"
 IMU_TYPE = "sensor_msgs/msg/Imu"
 ACK_WINDOW = 400
 """Messages a publisher may have in flight (of its 1000-deep history) before waiting for acks."""
+MATCH_GRACE_S = 0.3
+"""Wall seconds between the subscriber counts being reached and t = 0 (see ``_tick``)."""
 JOIN_WAIT_S = 5.0
 """Wall seconds a joining vehicle waits for subscribers on its topics (``wait_for_all_topics``)."""
 HEAP_TRIM_PERIOD_S = 60.0
@@ -112,6 +114,7 @@ class BridgeSolver(Node):
         self._run_started_wall: float | None = None  # monotonic time of t = 0 (pacing restarts aside)
         self._gate_since: dict[str, float] = {}  # vehicle -> monotonic time it started waiting
         self._gave_up: set[str] = set()  # vehicles that waited JOIN_WAIT_S and joined anyway
+        self._ready_since = 0.0  # monotonic time the start conditions were first all met
         self._next_marker = (0.0, 0.0)  # (sim s, monotonic s) before which no markers go out
         self._sent = 0  # messages published on the stream topics (all but /diagnostics)
         self.exit_status = 0
@@ -259,13 +262,22 @@ class BridgeSolver(Node):
             return
         self._drain_inbox()
         if self._started_wall is None:
-            if self.event.pending < self.wait_for_vehicles:
+            ready = (self.event.pending >= self.wait_for_vehicles
+                     and (not self.wait_for_subscribers
+                          or self._subscriber_count() >= self.wait_for_subscribers)
+                     and (not self.wait_for_all_topics
+                          or min(p.get_subscription_count() for p in self._all_stream_pubs())
+                          >= self.wait_for_all_topics))
+            if not ready:
+                self._ready_since = 0.0
                 return
-            if self.wait_for_subscribers and self._subscriber_count() < self.wait_for_subscribers:
-                return
-            if self.wait_for_all_topics and min(p.get_subscription_count() for p in self._all_stream_pubs()) \
-                    < self.wait_for_all_topics:
-                return
+            if self.wait_for_subscribers or self.wait_for_all_topics:
+                # Discovery is not symmetric: a reader we count as matched may not have matched
+                # us yet and would drop what we send now (volatile QoS never resends it).
+                now = time.monotonic()
+                self._ready_since = self._ready_since or now
+                if now - self._ready_since < MATCH_GRACE_S:
+                    return
             self._publish(self.event.start())
             self._started_wall = self._run_started_wall = time.monotonic()
             self._pace_origin = 0.0
@@ -498,7 +510,7 @@ class BridgeSolver(Node):
         self._publish_diagnostics()
         # Discovery is not symmetric: a reader we count as matched may not have matched us
         # yet, and would then ignore our data. Give such late matches a moment first.
-        time.sleep(0.3)
+        time.sleep(MATCH_GRACE_S)
         deadline = time.monotonic() + 5.0
         for pub in self._all_stream_pubs():
             left = deadline - time.monotonic()
