@@ -2,9 +2,9 @@
 
 :class:`StreamBagSink` is a :class:`~vbi_ros.algorithms.runner.StreamSink`: give it to
 :func:`~vbi_ros.algorithms.runner.stream_result` or :func:`~vbi_ros.algorithms.runner.stream_event`
-and it writes the same topics, types and message contents as
-:mod:`vbi_ros.nodes.bridge_solver` would publish (via :mod:`vbi_ros.nodes.messages`), with log
-time = message stamp. No ROS timing is involved, so the bag is deterministic. Needs rclpy's
+and it writes the same topics, types and message bytes as
+:mod:`vbi_ros.nodes.bridge_solver` would publish (the encoders of
+:mod:`vbi_ros.nodes.serialize`), with log time = message stamp. No ROS timing is involved, so the bag is deterministic. Needs rclpy's
 serialisation (the Jazzy wheels).
 """
 
@@ -22,6 +22,7 @@ from vbi_ros.algorithms.base import VehicleGroup, parse_vehicle_group
 from vbi_ros.bag.msgdef import load_definition
 from vbi_ros.bag.writer import BagWriter, Provenance, TopicSpec
 from vbi_ros.nodes import messages
+from vbi_ros.nodes.serialize import ImuEncoder, bridge_imu_encoder, encode_channels, to_ns, vehicle_imu_encoder
 from vbi_ros.sensors.axle_detectors import AxleEvent
 from vbi_ros.sensors.catalogue import Catalogue
 
@@ -41,6 +42,7 @@ class StreamBagSink:
         self.writer.set_provenance(Provenance("sim_time", scenario_name, scenario_text,
                                               {"writer": "vbi_ros.algorithms.bagio"}))
         self._ids: dict[str, int] = {}
+        self._imu: dict[str, ImuEncoder] = {}  # topic -> encoder
 
     def _topic(self, name: str, type_name: str) -> int:
         tid = self._ids.get(name)
@@ -50,7 +52,15 @@ class StreamBagSink:
         return tid
 
     def _write(self, topic: str, type_name: str, t: float, msg: Any) -> None:
-        self.writer.write(self._topic(topic, type_name), messages.to_ns(t), serialize_message(msg))
+        self._write_raw(topic, type_name, messages.to_ns(t), serialize_message(msg))
+
+    def _write_raw(self, topic: str, type_name: str, stamp_ns: int, data: bytes) -> None:
+        self.writer.write(self._topic(topic, type_name), stamp_ns, data)
+
+    def _write_imu(self, topic: str, t: FloatArray, raws: list[bytes]) -> None:
+        """One serialised Imu per sample time ``t`` (m,) [s]."""
+        for stamp, data in zip(to_ns(t).tolist(), raws):
+            self._write_raw(topic, IMU_TYPE, stamp, data)
 
     def samples(self, group: str, channels: tuple[str, ...], t: FloatArray, values: FloatArray) -> None:
         cat = self.catalogue
@@ -58,28 +68,25 @@ class StreamBagSink:
         if parsed is None:
             spec = getattr(cat.bridge, group)
             if spec.type == IMU_TYPE:
-                var = spec.noise_density**2 * spec.rate
                 for c, sid in enumerate(channels):
-                    for tk, value in zip(t, values[:, c]):
-                        self._write(spec.topic.format(id=sid), IMU_TYPE, float(tk),
-                                    messages.imu(sid, float(tk), float(value), var))
+                    topic = spec.topic.format(id=sid)
+                    if topic not in self._imu:
+                        self._imu[topic] = bridge_imu_encoder(spec, sid)
+                    self._write_imu(topic, t, self._imu[topic].encode(t, values[:, c]))
             else:
-                self._write(spec.topic.format(id=group), TRAJ_TYPE, float(t[0]),
-                            messages.channels(group, channels, t, values))
+                self._write_raw(spec.topic.format(id=group), TRAJ_TYPE, messages.to_ns(float(t[0])),
+                                encode_channels(group, channels, t, values))
             return
         name, kind = parsed
         if kind == VehicleGroup.IMU and cat.vehicles.imu.type == IMU_TYPE:
-            imu = cat.vehicles.imu
-            var_a = imu.noise_density**2 * imu.rate
-            var_g = imu.gyro_noise_density**2 * imu.rate
-            topic = imu.topic.format(name=name)
-            for tk, (az, q) in zip(t, values):
-                self._write(topic, IMU_TYPE, float(tk),
-                            messages.imu(f"{name}/imu", float(tk), float(az), var_a, float(q), var_g))
+            topic = cat.vehicles.imu.topic.format(name=name)
+            if topic not in self._imu:
+                self._imu[topic] = vehicle_imu_encoder(cat.vehicles.imu, name)
+            self._write_imu(topic, t, self._imu[topic].encode(t, values[:, 0], values[:, 1]))
         else:
             spec = cat.vehicles.imu if kind == VehicleGroup.IMU else cat.vehicles.axle_accelerometers
-            self._write(spec.topic.format(name=name), TRAJ_TYPE, float(t[0]),
-                        messages.channels(f"{name}/{kind.value}", channels, t, values))
+            self._write_raw(spec.topic.format(name=name), TRAJ_TYPE, messages.to_ns(float(t[0])),
+                            encode_channels(f"{name}/{kind.value}", channels, t, values))
 
     def axle_event(self, event: AxleEvent) -> None:
         self._write(self.catalogue.bridge.axle_detectors.topic, STRING_TYPE, event.t,

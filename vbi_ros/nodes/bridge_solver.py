@@ -30,7 +30,6 @@ from typing import Any
 
 import vbi_ros.nodes  # noqa: F401  (loopback DDS discovery by default)
 
-import numpy as np
 import rclpy
 from pydantic import TypeAdapter, ValidationError
 from rcl_interfaces.msg import SetParametersResult
@@ -46,7 +45,7 @@ from vbi_ros.live.event import LiveBatch, LiveEvent
 from vbi_ros.live.heap import release_free_heap
 from vbi_ros.nodes import messages
 from vbi_ros.nodes.qos import profile
-from vbi_ros.nodes.serialize import ImuEncoder, encode_channels, to_ns
+from vbi_ros.nodes.serialize import ImuEncoder, bridge_imu_encoder, encode_channels, vehicle_imu_encoder
 from vbi_ros.nodes.ros_support import declare_bool, declare_float, declare_int, declare_str
 from vbi_ros.scenario import build_config, load_scenario
 from vbi_ros.scenario.build import vehicle_entry
@@ -151,11 +150,10 @@ class BridgeSolver(Node):
             if not spec.sensors:
                 continue
             if spec.type == IMU_TYPE:
-                var = spec.noise_density**2 * spec.rate
                 for s in spec.sensors:
                     self._pubs[f"{group}/{s.id}"] = self.create_publisher(
                         messages.Imu, spec.topic.format(id=s.id), profile(spec.qos))
-                    self._imu_encoders[f"{group}/{s.id}"] = ImuEncoder(s.id, var)
+                    self._imu_encoders[f"{group}/{s.id}"] = bridge_imu_encoder(spec, s.id)
             else:
                 self._pubs[group] = self.create_publisher(
                     messages.JointTrajectory, spec.topic.format(id=group), profile(spec.qos))
@@ -186,8 +184,7 @@ class BridgeSolver(Node):
         gt = self.catalogue.ground_truth.vehicle_state
         imu_type = messages.Imu if v.imu.type == IMU_TYPE else messages.JointTrajectory
         if v.imu.type == IMU_TYPE:
-            self._imu_encoders[f"vehicle/{name}"] = ImuEncoder(
-                f"{name}/imu", v.imu.noise_density**2 * v.imu.rate, v.imu.gyro_noise_density**2 * v.imu.rate)
+            self._imu_encoders[f"vehicle/{name}"] = vehicle_imu_encoder(v.imu, name)
         self._vehicle_pubs[name] = {
             "imu": self.create_publisher(imu_type, v.imu.topic.format(name=name), profile(v.imu.qos)),
             "axle_accelerometers": self.create_publisher(
@@ -400,11 +397,7 @@ class BridgeSolver(Node):
             if spec.type == IMU_TYPE:
                 for c, sid in enumerate(samples.channels):
                     key = f"{samples.group}/{sid}"
-                    publish = self._pubs[key].publish
-                    raws = self._imu_encoders[key].encode(samples.t, samples.values[:, c])
-                    for raw in raws:
-                        publish(raw)
-                    self._sent += len(raws)
+                    self._send_all(self._pubs[key], self._imu_encoders[key].encode(samples.t, samples.values[:, c]))
             else:
                 self._send(self._pubs[samples.group], encode_channels(samples.group, samples.channels,
                                                                   samples.t, samples.values))
@@ -417,12 +410,8 @@ class BridgeSolver(Node):
                 if samples.t.size == 0:
                     continue
                 if samples.group == "imu" and cat.vehicles.imu.type == IMU_TYPE:
-                    publish = pubs["imu"].publish
                     encoder = self._imu_encoders[f"vehicle/{name}"]
-                    raws = encoder.encode(samples.t, samples.values[:, 0], samples.values[:, 1])
-                    for raw in raws:
-                        publish(raw)
-                    self._sent += len(raws)
+                    self._send_all(pubs["imu"], encoder.encode(samples.t, samples.values[:, 0], samples.values[:, 1]))
                 else:
                     self._send(pubs[samples.group], encode_channels(f"{name}/{samples.group}", samples.channels,
                                                                 samples.t, samples.values))
@@ -453,8 +442,14 @@ class BridgeSolver(Node):
         publisher.publish(msg)
         self._sent += 1
 
+    def _send_all(self, publisher: Any, raws: list[bytes]) -> None:
+        publish = publisher.publish
+        for raw in raws:
+            publish(raw)
+        self._sent += len(raws)
+
     def _publish_clock(self) -> None:
-        self._send(self._clock_pub, encode_clock(int(to_ns(np.array([self.event.t]))[0])))
+        self._send(self._clock_pub, encode_clock(messages.to_ns(self.event.t)))
 
     def _publish_markers(self, batch: LiveBatch, shape: Samples) -> None:
         """The scene at the batch's last shape sample, at the markers' sim rate and at most

@@ -30,6 +30,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from vbi_ros.sensors.catalogue import NoisyTopic, VehicleImu
+
 FloatArray = NDArray[np.float64]
 
 ENCAPSULATION = b"\x00\x01\x00\x00"
@@ -111,6 +113,18 @@ class ImuEncoder:
         data = raw.tobytes()
         size = self.size
         return [ENCAPSULATION + data[k * size:(k + 1) * size] for k in range(m)]
+
+
+def bridge_imu_encoder(spec: NoisyTopic, sensor_id: str) -> ImuEncoder:
+    """Encoder of a bridge accelerometer: ``frame_id`` = sensor id, σ² = noise_density²·rate."""
+    return ImuEncoder(sensor_id, spec.noise_density**2 * spec.rate)
+
+
+def vehicle_imu_encoder(spec: VehicleImu, vehicle: str) -> ImuEncoder:
+    """Encoder of a vehicle's body IMU: ``frame_id`` = ``<vehicle>/imu``, accelerometer and
+    gyro σ² from their noise densities."""
+    return ImuEncoder(f"{vehicle}/imu", spec.noise_density**2 * spec.rate,
+                      spec.gyro_noise_density**2 * spec.rate)
 
 
 def encode_channels(frame_id: str, names: Sequence[str], t: FloatArray, values: FloatArray) -> bytes:
