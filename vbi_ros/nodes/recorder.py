@@ -200,7 +200,6 @@ class Recorder:
         self._topic_names: list[str] = []
         self._received: list[int] = []
         self._skipped: set[str] = set()
-        self._subscriptions: list[object] = []
         self._mode: TimeSource | None = None
         if config.time_source == TimeSource.SYSTEM:
             self._mode = TimeSource.SYSTEM
@@ -220,8 +219,6 @@ class Recorder:
         self._own_ns = node.get_namespace()
         if self._mode is not None:
             self._set_provenance(self._mode, "time_source parameter")
-        # Polled subscriptions: (subscription, what to do with the messages taken).
-        self._polled: list[tuple[object, Callable[[list[tuple[bytes, _Info]]], None]]] = []
         self._polled_group = PolledGroup()
         # The timeline's own /clock feed, from the start: reliable (bridge_solver, sim tools),
         # plus a best-effort one if discovery finds a best-effort-only publisher. Ticks must
@@ -229,7 +226,6 @@ class Recorder:
         # tick's time. The recorded /clock subscription, if any, feeds the timeline too.
         self._clock_feeds: dict[ReliabilityPolicy, object] = {}
         self._add_clock_feed(ReliabilityPolicy.RELIABLE)
-        self._all_subscriptions: list[tuple[object, Callable[[list[tuple[bytes, _Info]]], None]]] = []
         if config.poll_period_s > 0:
             node.create_timer(config.poll_period_s, self._poll)
         self._diag_pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -384,9 +380,6 @@ class Recorder:
             if items:
                 on_batch(items)
             del self._by_topic[name]
-            self._polled = [(s, b) for s, b in self._polled if s is not sub]
-            self._all_subscriptions = [(s, b) for s, b in self._all_subscriptions if s is not sub]
-            self._subscriptions = [s for s in self._subscriptions if s is not sub]
             self.node.destroy_subscription(sub)  # type: ignore[arg-type]
             self._dormant.add(name)
 
@@ -401,17 +394,22 @@ class Recorder:
         )
         holder.append(feed)
         self._clock_feeds[reliability] = feed
-        # Ticks before data at every poll, the reliable feed first (a best-effort feed may drop
-        # ticks, and a tick older than the newest one known is ignored).
-        self._polled.insert(len(self._clock_feeds) - 1, (feed, self._on_clock_batch))
 
     def _group(self) -> CallbackGroup | None:
         """The callback group of a new subscription: polled ones are never run by the executor."""
         return self._polled_group if self.config.poll_period_s > 0 else None
 
+    def _sources(self) -> list[tuple[object, Callable[[list[tuple[bytes, _Info]]], None]]]:
+        """Every subscription with its handler, in the order to take from them: ticks before
+        data, the reliable /clock feed first (a best-effort feed may drop ticks, and a tick
+        older than the newest one known is ignored), then the recorded /clock, then the rest."""
+        feeds = [(feed, self._on_clock_batch) for feed in self._clock_feeds.values()]  # reliable first
+        recorded = sorted(self._by_topic.items(), key=lambda item: item[0] != CLOCK_TOPIC)
+        return [*feeds, *((sub, on_batch) for _, (sub, on_batch, _) in recorded)]
+
     def _poll(self) -> None:
-        """Take everything queued on every polled subscription, /clock feeds first."""
-        for sub, on_batch in self._polled:
+        """Take everything queued on every polled subscription."""
+        for sub, on_batch in self._sources():
             items = take_all(sub, DRAIN_MAX)
             if items:
                 on_batch(items)
@@ -443,12 +441,6 @@ class Recorder:
         sub = self.node.create_subscription(msg_class, name, callback,  # type: ignore[arg-type]
                                             to_rclpy_qos(request), raw=True, callback_group=self._group())
         holder.append(sub)
-        if name == CLOCK_TOPIC:
-            self._polled.insert(len(self._clock_feeds), (sub, batch))
-        else:
-            self._polled.append((sub, batch))
-        self._subscriptions.append(sub)
-        self._all_subscriptions.append((sub, batch))
         self._by_topic[name] = (sub, batch, time.monotonic())
         self.log.info(f"recording {name} [{type_name}] {request.reliability.value}/"
                       f"{request.durability.value}")
@@ -562,23 +554,17 @@ class Recorder:
     # -- shutdown ------------------------------------------------------------------------
     def finish(self) -> int:
         """Stop receiving, drain the buffer, close the bag, log the totals; exit status."""
-        # What DDS has already delivered to our subscriptions is recorded too (ticks first).
-        # (a bounded number of rounds: a publisher may still be sending)
-        for feed in self._clock_feeds.values():
-            for _ in range(FINISH_ROUNDS):
-                if not (ticks := take_all(feed, DRAIN_MAX)):
-                    break
-                self._on_clock_batch(ticks)
-        for sub, on_batch in self._all_subscriptions:
+        # What DDS has already delivered to our subscriptions is recorded too (ticks first;
+        # a bounded number of rounds: a publisher may still be sending).
+        for sub, on_batch in self._sources():
             for _ in range(FINISH_ROUNDS):
                 if not (items := take_all(sub, DRAIN_MAX)):
                     break
                 on_batch(items)
-        self._all_subscriptions.clear()
-        self._polled.clear()
-        for sub in self._subscriptions:
+        for sub, _, _ in self._by_topic.values():
             self.node.destroy_subscription(sub)  # type: ignore[arg-type]
-        self._subscriptions.clear()
+        self._by_topic.clear()
+        self._clock_feeds.clear()  # nothing is taken any more
         if self._mode is None:
             if self.config.time_source == TimeSource.SIM:
                 self._decide(TimeSource.SYSTEM, "stopped before any /clock message arrived")
