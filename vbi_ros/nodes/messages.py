@@ -42,10 +42,6 @@ def stamp(t: float) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def clock(t: float) -> Clock:
-    return Clock(clock=stamp(t))
-
-
 def imu(frame_id: str, t: float, accel_z: float, accel_var: float,
         pitch_rate: float | None = None, gyro_var: float = 0.0) -> Imu:
     msg = Imu(header=Header(stamp=stamp(t), frame_id=frame_id))
@@ -116,5 +112,5 @@ def markers(t: float, x: FloatArray, w: FloatArray, scale: float,
 
 __all__ = [
     "Clock", "DiagnosticArray", "Imu", "JointTrajectory", "MarkerArray", "String",
-    "channels", "clock", "diagnostics", "imu", "json_string", "markers", "stamp", "to_ns",
+    "channels", "diagnostics", "imu", "json_string", "markers", "stamp", "to_ns",
 ]
