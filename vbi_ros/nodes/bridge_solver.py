@@ -58,7 +58,7 @@ NODE_NAME = "bridge_solver"
 IMU_TYPE = "sensor_msgs/msg/Imu"
 ACK_WINDOW = 400
 """Messages a publisher may have in flight (of its 1000-deep history) before waiting for acks."""
-MATCH_GRACE_S = 0.3
+MATCH_GRACE_S = 1.0
 """Wall seconds between the subscriber counts being reached and t = 0 (see ``_tick``)."""
 JOIN_WAIT_S = 5.0
 """Wall seconds a joining vehicle waits for subscribers on its topics (``wait_for_all_topics``)."""
