@@ -208,22 +208,27 @@ class BeamModel:
     def support_x(self) -> FloatArray:
         return np.array([s.x for s in self.spec.supports])
 
-    def locate(self, x: NDArray[np.float64] | float) -> tuple[IntArray, FloatArray, NDArray[np.bool_]]:
+    def locate(self, x: NDArray[np.float64] | float,
+               strict_ends: bool = False) -> tuple[IntArray, FloatArray, NDArray[np.bool_]]:
         """Element index, local coordinate [m] and on-beam flag of points ``x``.
 
         A point exactly at a node belongs to the element on its right, except x = L, which
-        belongs to the last element at its right end.
+        belongs to the last element at its right end. A point up to 1e-12·L outside an end
+        counts as on the beam (at that end), so that round-off in the wheel position does not
+        decide; with ``strict_ends`` it is VBI-2D's test instead (FEATURES §5, B11: off the beam
+        when x < 0 or x > Lb, exactly).
         """
         xs = np.atleast_1d(np.asarray(x, dtype=np.float64))
-        tol = 1e-12 * self.length
+        tol = 0.0 if strict_ends else 1e-12 * self.length
         on = (xs >= -tol) & (xs <= self.length + tol)
         elem = np.clip(np.searchsorted(self.node_x, xs, side="right") - 1, 0, self.n_elements - 1)
         local = np.clip(xs - self.node_x[elem], 0.0, self.element_length[elem])
         return elem.astype(np.intp), local, on
 
-    def contact_rows(self, x: NDArray[np.float64] | float) -> ContactRows:
-        """Hermite interpolation rows at points ``x`` (see :class:`ContactRows`)."""
-        elem, local, on = self.locate(x)
+    def contact_rows(self, x: NDArray[np.float64] | float, strict_ends: bool = False) -> ContactRows:
+        """Hermite interpolation rows at points ``x`` (see :class:`ContactRows`);
+        ``strict_ends`` as in :meth:`locate`."""
+        elem, local, on = self.locate(x, strict_ends)
         a = self.element_length[elem]
         shape = hermite.values(local, a) * on[:, None]
         slope = hermite.slopes(local, a) * on[:, None]
@@ -286,13 +291,14 @@ class BeamModel:
             out[..., -1] = at_right[..., -1]
         return out
 
-    def point_load_vector(self, x: FloatArray, force: FloatArray) -> FloatArray:
+    def point_load_vector(self, x: FloatArray, force: FloatArray, strict_ends: bool = False) -> FloatArray:
         """Consistent free-DOF load vector(s) of point forces ``force`` [N, positive up] at ``x``.
 
-        ``x`` and ``force`` have shape (..., n_p); the result is (..., n_free).
+        ``x`` and ``force`` have shape (..., n_p); the result is (..., n_free). ``strict_ends``
+        as in :meth:`locate`.
         """
         xs = np.asarray(x, dtype=np.float64)
-        rows = self.contact_rows(xs.reshape(-1))
+        rows = self.contact_rows(xs.reshape(-1), strict_ends)
         lead = xs.shape[:-1]
         n_p = xs.shape[-1] if xs.ndim else 1
         vals = rows.shape.reshape(*lead, n_p, 4) * np.asarray(force).reshape(*lead, n_p, 1)

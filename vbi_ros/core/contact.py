@@ -54,11 +54,13 @@ def wheel_positions(model: VehicleModel, motion: Motion, t: float) -> FloatArray
 
 
 def vehicle_contacts(beam: BeamModel, profile: RoadProfile, model: VehicleModel, motion: Motion,
-                     t_prev: float, t: float, coupling_speed: float | None = None) -> VehicleContacts:
+                     t_prev: float, t: float, coupling_speed: float | None = None,
+                     strict_ends: bool = False) -> VehicleContacts:
     """Contact data at time ``t``; ḣ is the secant over the step from ``t_prev``.
 
     ``coupling_speed`` overrides the speed used in the v·N' coupling terms (VBI-2D uses the
-    speed at the start of the step).
+    speed at the start of the step). ``strict_ends``: VBI-2D's exact on-beam test
+    (:meth:`~vbi_ros.core.beam.BeamModel.locate`).
     """
     x = wheel_positions(model, motion, t)
     speed = float(motion.speed(t))
@@ -67,7 +69,7 @@ def vehicle_contacts(beam: BeamModel, profile: RoadProfile, model: VehicleModel,
     else:
         ahead = wheel_positions(model, motion, t + 1e-3)
         rate = profile_rate(profile, x, ahead, speed)
-    rows = beam.contact_rows(x)
+    rows = beam.contact_rows(x, strict_ends)
     return VehicleContacts(
         x=x,
         speed=speed if coupling_speed is None else coupling_speed,
@@ -131,13 +133,14 @@ class ContactBatch:
 
 def batch_contacts(beam: BeamModel, profile: RoadProfile,
                    vehicles: Sequence[tuple[VehicleModel, Motion]], times: FloatArray,
-                   coupling_at_start: bool) -> ContactBatch:
+                   coupling_at_start: bool, strict_ends: bool = False) -> ContactBatch:
     """Contact data for the steps times[k] -> times[k + 1], k < n = times.size − 1.
 
     The same quantities as :func:`vehicle_contacts` at ``t = times[k + 1]`` with
     ``t_prev = times[k]`` (ḣ by the secant rule of :func:`profile_rate` over the step),
     for all steps and wheels at once. ``coupling_at_start``: the coupling speed is the speed
-    at the start of each step (VBI-2D), else at its end.
+    at the start of each step (VBI-2D), else at its end. ``strict_ends``: VBI-2D's exact
+    on-beam test (:meth:`~vbi_ros.core.beam.BeamModel.locate`).
     """
     n = times.size - 1
     xs, v_end, v_coup, sign = [], [], [], []
@@ -161,7 +164,7 @@ def batch_contacts(beam: BeamModel, profile: RoadProfile,
     rate = profile_rate(profile, x_all[:-1], x_new, np.concatenate(v_end, axis=1),
                         h_prev=h_all[:-1], h_now=h_new)
     speed = np.concatenate(v_coup, axis=1)
-    rows = beam.contact_rows(x_new.reshape(-1))
+    rows = beam.contact_rows(x_new.reshape(-1), strict_ends)
     return ContactBatch(
         x=x_new, speed=speed, signed_speed=speed * np.concatenate(sign)[None, :],
         h=h_new, h_rate=rate,

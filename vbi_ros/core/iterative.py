@@ -72,6 +72,7 @@ from vbi_ros.core.simulate import (
     _static_response,
     check_profile_coverage,
     check_time_step,
+    simulation_profile,
     time_grid,
 )
 from vbi_ros.core.threads import single_blas_thread
@@ -350,6 +351,8 @@ class _Problem:
         # look-ahead, coupling speed at t0); k >= 1 as its steps t_{k-1} -> t_k (secant rate
         # times the speed at t_k; coupling speed at t_k, or at t_{k-1} in VBI-2D mode).
         n_t = t.size
+        compat = opts.vbi2d_compatible
+        profile = simulation_profile(config)
         xs, rates, vss = [], [], []
         for v in config.vehicles:
             m, mo = v.model, v.motion
@@ -357,9 +360,12 @@ class _Problem:
             x = mo.position(t)[:, None] - d * m.axle_spacing[None, :]
             speed = np.asarray(mo.speed(t), dtype=np.float64)
             rate = np.empty_like(x)
-            rate[1:] = profile_rate(config.profile, x[:-1], x[1:], speed[1:, None])
-            ahead = float(mo.position(t[0] + INITIAL_RATE_LOOKAHEAD)) - d * m.axle_spacing
-            rate[0] = profile_rate(config.profile, x[0], ahead, float(speed[0]))
+            rate[1:] = profile_rate(profile, x[:-1], x[1:], speed[1:, None])
+            if compat:  # VBI-2D (B25): the first column of dh/dt is 0
+                rate[0] = 0.0
+            else:
+                ahead = float(mo.position(t[0] + INITIAL_RATE_LOOKAHEAD)) - d * m.axle_spacing
+                rate[0] = profile_rate(profile, x[0], ahead, float(speed[0]))
             coupling = speed.copy()
             if opts.vbi2d_compatible:
                 coupling[1:] = speed[:-1]
@@ -372,15 +378,16 @@ class _Problem:
             vs_all = np.ascontiguousarray(np.concatenate(vss, axis=1))
         else:
             x_all = rate_all = vs_all = np.zeros((n_t, 0))
-        h_all = np.asarray(config.profile.height(x_all), dtype=np.float64)
-        crow = beam.contact_rows(x_all.reshape(-1))
+        h_all = np.asarray(profile.height(x_all), dtype=np.float64)
+        crow = beam.contact_rows(x_all.reshape(-1), strict_ends=compat)
         nb = beam.n_free
         dofs = crow.dofs.reshape(n_t, n_w, 4)
         flat = (np.arange(n_t, dtype=np.intp)[:, None, None] * (nb + 1) + dofs).astype(np.intp)
         bm_matrix = beam.bending_moment(beam.expand(np.eye(nb)))
         disp_static, bm_static = _static_response(
             beam, config.vehicles,
-            [{"wheel_x": x_all[:, wh_off[i]:wh_off[i + 1]]} for i in range(len(models))], n_t)
+            [{"wheel_x": x_all[:, wh_off[i]:wh_off[i + 1]]} for i in range(len(models))], n_t,
+            strict_ends=compat)
         return cls(
             config=config, t=t, dt=dt, nm=nm, dof_offsets=dof_off, wheel_offsets=wh_off,
             mass_v=mass_v, stiff_v=stiff_v, rows=rows,

@@ -9,6 +9,12 @@ acceleration while the vehicle is on the bridge.
 
 Global position of the front wheel: x(t) = x0 + direction·s(t − t_start), with direction +1
 for left to right and −1 for right to left. Before ``t_start`` the vehicle waits at x0.
+
+``given_x`` keeps the global positions of the speed points as VBI-2D states them (its
+``x0_values`` of options 2 and 3, FEATURES §2.3: for option 3 the start, the bridge start and
+the point where wheel 1 is at Lb + wheelbase or −wheelbase); ``None`` means a constant speed
+(option 1). Only the VBI-2D-compatible event duration reads it
+(:func:`vbi_ros.core.simulate.vbi2d_end_time`).
 """
 
 from __future__ import annotations
@@ -41,10 +47,14 @@ class Motion:
     distances: tuple[float, ...]  # s_i [m], increasing, first 0
     speeds: tuple[float, ...]  # v_i [m/s], > 0
     t_start: float = 0.0
+    given_x: tuple[float, ...] | None = None  # VBI-2D x0_values [m] (options 2, 3), one per speed
 
     def __post_init__(self) -> None:
         s = np.asarray(self.distances, dtype=float)
         v = np.asarray(self.speeds, dtype=float)
+        if self.given_x is not None and len(self.given_x) != s.size:
+            raise field_error(ScenarioError, "motion.points", list(self.given_x),
+                              f"needs one position per speed point ({s.size})")
         if s.size == 0 or s.size != v.size or s[0] != 0.0 or np.any(np.diff(s) <= 0):
             raise field_error(ScenarioError, "motion.points", list(self.distances),
                               "distances must start at 0 and strictly increase, one speed each")
@@ -131,7 +141,12 @@ def accelerate_on_bridge(start_x: float, direction: Direction, speed: float, acc
     points_v = [speed] if s_entry == 0 else [speed, speed]
     points_s.append(s_entry + s_exit_from_entry)
     points_v.append(math.sqrt(v_exit_sq))
-    return Motion(start_x, direction, tuple(points_s), tuple(points_v), t_start)
+    # VBI-2D's x0_values (FEATURES §2.3, option 3): x0, the bridge start, and wheel 1 at
+    # Lb + wheelbase (left to right) or −wheelbase (right to left), duplicates removed.
+    exit_x = bridge_length + wheelbase if direction == Direction.LEFT_TO_RIGHT else -wheelbase
+    given = [start_x] if s_entry == 0 else [start_x, entry]
+    return Motion(start_x, direction, tuple(points_s), tuple(points_v), t_start,
+                  given_x=(*given, exit_x))
 
 
 def piecewise_speed(start_x: float, direction: Direction, x_points: list[float],
@@ -146,4 +161,5 @@ def piecewise_speed(start_x: float, direction: Direction, x_points: list[float],
                           "x must increase in the travel direction, starting at or ahead of start_x")
     dist = ([0.0] if s[0] > 0 else []) + s
     vel = ([speed_points[0]] if s[0] > 0 else []) + list(speed_points)
-    return Motion(start_x, direction, tuple(dist), tuple(vel), t_start)
+    given = ([start_x] if s[0] > 0 else []) + [float(x) for x in x_points]
+    return Motion(start_x, direction, tuple(dist), tuple(vel), t_start, given_x=tuple(given))

@@ -4,6 +4,12 @@ One profile serves every wheel track. Analytic shapes (smooth, step, ramp, sine)
 all x; sampled profiles (loaded from a file or generated to ISO 8608) are linearly
 interpolated and only defined on their sampled range, which must cover the vehicles' path.
 
+VBI-2D does not evaluate its step, ramp and sine profiles exactly: it samples them on its
+profile grid x = −L/2 : dx : L/2 (FEATURES §3, default L = 1000 m, dx = 0.01 m) and
+interpolates linearly under the wheels (B25). The analytic shapes carry that grid
+(``grid_length``, ``grid_dx``) and :func:`vbi2d_profile` turns them into the sampled profile
+VBI-2D would use; the VBI-2D-compatible runs use it, the default runs the exact shape.
+
 The time derivative of the profile under a moving wheel is taken as the secant slope over
 the last time step times the current speed, ḣ_{n+1} = v_{n+1}·(h(x_{n+1}) − h(x_n))/(x_{n+1} − x_n)
 (see :func:`profile_rate`), which is exact on piecewise-linear profiles and turns a step into
@@ -68,6 +74,8 @@ class StepProfile(_Unbounded):
 
     x_step: float
     step_height: float
+    grid_length: float = 1000.0  # VBI-2D sampling grid [m] (see vbi2d_profile)
+    grid_dx: float = 0.01
 
     def height(self, x: FloatArray) -> FloatArray:
         return np.where(np.asarray(x) >= self.x_step, self.step_height, 0.0)
@@ -80,6 +88,8 @@ class RampProfile(_Unbounded):
     x_start: float
     x_end: float
     ramp_height: float
+    grid_length: float = 1000.0  # VBI-2D sampling grid [m] (see vbi2d_profile)
+    grid_dx: float = 0.01
 
     def __post_init__(self) -> None:
         if not self.x_end > self.x_start:
@@ -98,6 +108,8 @@ class SineProfile(_Unbounded):
     wavelength: float
     amplitude: float
     phase: float = 0.0
+    grid_length: float = 1000.0  # VBI-2D sampling grid [m] (see vbi2d_profile)
+    grid_dx: float = 0.01
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.wavelength) and self.wavelength > 0):
@@ -144,6 +156,37 @@ class SampledProfile:
     @property
     def max_spatial_frequency(self) -> float:
         return self.spatial_frequency_max
+
+
+def vbi2d_grid(length: float, dx: float) -> FloatArray:
+    """VBI-2D's profile grid x = −length/2 : dx : length/2 [m] (FEATURES §3: 100001 points for
+    the default 1000 m at 0.01 m).
+
+    Element k is −length/2 + k·dx, the arithmetic of Octave's ranges (base + k·increment, the
+    last element not beyond the limit). Matlab's colon operator builds the upper half from
+    the end instead, which moves those points by up to a few 1e-14 m.
+    """
+    n = int(round(length / dx))
+    if not (math.isfinite(length) and math.isfinite(dx) and length > 0 and dx > 0) or n < 1 \
+            or abs(n * dx - length) > 1e-9 * length:
+        raise field_error(ProfileError, "profile.length", length,
+                          f"must be a positive multiple of profile.dx = {dx}")
+    x = -0.5 * length + dx * np.arange(n + 1, dtype=np.float64)
+    x[-1] = min(float(x[-1]), 0.5 * length)
+    return x
+
+
+def vbi2d_profile(profile: RoadProfile) -> RoadProfile:
+    """``profile`` as VBI-2D evaluates it: step, ramp and sine shapes sampled on their grid
+    (:func:`vbi2d_grid` of ``grid_length``, ``grid_dx``) and linearly interpolated (FEATURES
+    §3, B25); every other profile unchanged (sampled ones already are, and a smooth road is 0
+    either way)."""
+    if not isinstance(profile, (StepProfile, RampProfile, SineProfile)):
+        return profile
+    x = vbi2d_grid(profile.grid_length, profile.grid_dx)
+    kind = type(profile).__name__.removesuffix("Profile").lower()
+    return SampledProfile(x, profile.height(x), source=f"{kind} profile sampled every {profile.grid_dx:g} m",
+                          spatial_frequency_max=profile.max_spatial_frequency)
 
 
 def load_profile_file(path: Path) -> SampledProfile:

@@ -4,6 +4,13 @@ records every step and post-processes bending moment, shear and the static respo
 Time t = 0 is the instant at which every vehicle is at its start position. Unless a duration
 is given, the run lasts until the rear wheel of the last vehicle leaves the bridge, plus an
 optional free-vibration tail.
+
+With ``StepperOptions.vbi2d_compatible`` the run is laid out on VBI-2D's grid instead
+(FEATURES §2.3, §2.4, §5 B42): the duration is VBI-2D's t_end (:func:`vbi2d_end_time`,
+including the constant-speed tail of accelerating vehicles), the grid is
+linspace(0, t_end, ceil(sps·t_end) + 1) (:func:`vbi2d_linspace`), step, ramp and sine profiles
+are sampled on VBI-2D's 0.01 m profile grid (:func:`~vbi_ros.core.profile.vbi2d_profile`), and
+the on-bridge test is VBI-2D's exact 0 <= x <= Lb.
 """
 
 from __future__ import annotations
@@ -20,7 +27,7 @@ from vbi_ros.core import kernel
 from vbi_ros.core.beam import BeamModel
 from vbi_ros.core.contact import wheel_positions
 from vbi_ros.core.motion import Direction, Motion
-from vbi_ros.core.profile import RoadProfile, check_coverage
+from vbi_ros.core.profile import RoadProfile, check_coverage, vbi2d_profile
 from vbi_ros.core.step_solvers import banded_factor
 from vbi_ros.core.stepper import CoupledStepper, StepperOptions
 from vbi_ros.core.threads import single_blas_thread
@@ -32,6 +39,10 @@ log = logging.getLogger(__name__)
 
 MIN_STEPS_PER_PERIOD_WARNING = 10
 """Fewer Newmark steps per period than this gives a period error above ~3 %: warn."""
+
+VBI2D_TAIL = 0.01
+"""Constant-speed tail [m] VBI-2D appends beyond the needed profile end to the speed points
+of options 2 and 3 (FEATURES §2.3)."""
 
 
 @dataclass(frozen=True)
@@ -54,6 +65,8 @@ class SimulationConfig:
     options: StepperOptions
     duration: float | None = None
     free_vibration: float = 0.0
+    steps_per_second: float | None = None
+    """VBI-2D's steps per second (B42) for the compatible grid; None: 1/options.dt."""
 
 
 @dataclass(frozen=True)
@@ -110,12 +123,55 @@ def exit_time(entry: VehicleEntry, beam_length: float) -> float:
     return m.time_at_distance(s) if s > 0 else m.t_start
 
 
+def vbi2d_end_time(entry: VehicleEntry, beam_length: float) -> float:
+    """VBI-2D's simulated time t_end_i [s] of one vehicle, in VBI-2D's arithmetic.
+
+    FEATURES §2.4 (B43), with x0 the first speed point (option 1: the start):
+    prof_x0 = −wheelbase + x0·[x0 < 0] and prof_x_end = Lb + wheelbase + (x0 − Lb)·[x0 > 0].
+
+    * Constant speed (option 1): t_end_i = (prof_x_end − prof_x0 − wheelbase)/|v|.
+    * Variable speed (options 2 and 3, §2.3): "both append a constant-speed tail up to 0.01 m
+      beyond the needed profile end", the needed range being [min(0, prof_x0),
+      max(Lb, prof_x_end)]: the point max(Lb, prof_x_end) + 0.01 (left to right) or
+      min(0, prof_x0) − 0.01 (right to left) is appended with the last speed, duplicates
+      removed (given points never repeat here); "the times follow from Δx / mean(v)" and
+      t_end_i "is the last entry of t_values". If the given points already reach beyond that
+      point, nothing is appended (§2.3 does not say; the run then ends at the last point).
+
+    ``Motion.t_start`` (0 for scenario vehicles; VBI-2D has none) is added.
+    """
+    m = entry.motion
+    wb = entry.model.wheelbase
+    x0 = m.given_x[0] if m.given_x is not None else m.start_x
+    prof_x0 = -wb + x0 * float(x0 < 0)
+    prof_x_end = beam_length + wb + (x0 - beam_length) * float(x0 > 0)
+    if m.given_x is None:
+        return m.t_start + (prof_x_end - prof_x0 - wb) / m.speeds[0]
+    d = int(m.direction)
+    xs = list(m.given_x)
+    vs = [d * v for v in m.speeds]  # VBI-2D's signed vel_values
+    tail = max(beam_length, prof_x_end) + VBI2D_TAIL if d > 0 else min(0.0, prof_x0) - VBI2D_TAIL
+    if (tail - xs[-1]) * d > 0:
+        xs.append(tail)
+        vs.append(vs[-1])
+    t_end = 0.0
+    for i in range(len(xs) - 1):  # t_values = cumsum(Δx ./ mean(v)), in order
+        t_end += (xs[i + 1] - xs[i]) / ((vs[i] + vs[i + 1]) / 2)
+    return m.t_start + t_end
+
+
 def event_duration(config: SimulationConfig) -> float:
-    """Simulated time [s]: the given duration, or the last exit plus the free vibration."""
+    """Simulated time [s]: the given duration, or the last exit plus the free vibration.
+
+    In VBI-2D-compatible mode the "last exit" is VBI-2D's max_i t_end_i
+    (:func:`vbi2d_end_time`; FEATURES §2.4: t_end = max_i(t_end_i) + free_vib_seconds)."""
     if config.duration is not None:
         return config.duration
-    last = max((exit_time(v, config.beam.length) for v in config.vehicles), default=0.0)
-    return last + config.free_vibration
+    if config.options.vbi2d_compatible:
+        ends = (vbi2d_end_time(v, config.beam.length) for v in config.vehicles)
+    else:
+        ends = (exit_time(v, config.beam.length) for v in config.vehicles)
+    return max(ends, default=0.0) + config.free_vibration
 
 
 def check_time_step(config: SimulationConfig, dt: float) -> None:
@@ -133,31 +189,67 @@ def check_time_step(config: SimulationConfig, dt: float) -> None:
                         dt, MIN_STEPS_PER_PERIOD_WARNING, who, f)
 
 
+def vbi2d_linspace(t_end: float, n_steps: int) -> FloatArray:
+    """linspace(0, t_end, n_steps + 1) as Octave computes it: both ends set exactly,
+    delta = t_end/n_steps, t_k = k·delta in the first half and t_end − (n_steps − k)·delta in
+    the second, the middle sample of an odd count t_end/2. (Matlab's linspace computes
+    k·t_end/n_steps, which differs by at most an ulp of t.)"""
+    n_pts = n_steps + 1
+    t = np.empty(n_pts, dtype=np.float64)
+    delta = t_end / n_steps
+    half = n_pts // 2
+    i = np.arange(1, half, dtype=np.float64)
+    t[1:half] = i * delta
+    t[n_pts - 1 - np.arange(1, half)] = t_end - i * delta
+    if n_pts % 2 == 1:
+        t[half] = t_end / 2
+    t[0] = 0.0
+    t[-1] = t_end
+    return t
+
+
 def time_grid(config: SimulationConfig) -> tuple[FloatArray, float]:
     """Sample times (n_t,) and the step actually used.
 
-    By default t_k = k·dt with enough steps to cover the duration. In VBI-2D-compatible mode
-    the duration is split into ceil(duration/dt) equal steps (VBI-2D's linspace grid).
+    By default t_k = k·dt with enough steps to cover the duration (a step is added only if
+    the duration exceeds a whole number of steps by more than 1e-9 of a step, so round-off in
+    the duration does not add one).
+
+    In VBI-2D-compatible mode the grid is VBI-2D's (FEATURES §5, B42): "t = linspace(0, t_end,
+    ceil(sps·t_end) + 1), so dt = t_end/ceil(sps·t_end)", with sps the steps per second
+    (``config.steps_per_second``, else 1/dt) and t_end from :func:`event_duration`; no
+    tolerance, so a t_end a round-off above a whole number of steps gets one more step, as
+    in VBI-2D.
     """
     duration = event_duration(config)
     if not (math.isfinite(duration) and duration > 0):
         raise field_error(ScenarioError, "solver.duration", duration,
                           "the event has zero length; give a duration or move the vehicles")
     dt = config.options.dt
-    n_steps = max(1, math.ceil(duration / dt - 1e-9))
     if config.options.vbi2d_compatible:
-        dt = duration / n_steps
+        sps = config.steps_per_second if config.steps_per_second is not None else 1.0 / dt
+        n_steps = max(1, math.ceil(sps * duration))
+        return vbi2d_linspace(duration, n_steps), duration / n_steps
+    n_steps = max(1, math.ceil(duration / dt - 1e-9))
     return np.arange(n_steps + 1, dtype=np.float64) * dt, dt
+
+
+def simulation_profile(config: SimulationConfig) -> RoadProfile:
+    """The road profile the run uses: VBI-2D's grid-sampled version of step, ramp and sine
+    profiles in compatible mode (:func:`~vbi_ros.core.profile.vbi2d_profile`), else the
+    configured one."""
+    return vbi2d_profile(config.profile) if config.options.vbi2d_compatible else config.profile
 
 
 def check_profile_coverage(config: SimulationConfig, t_end: float) -> None:
     """Raise :class:`~vbi_ros.errors.ProfileError` if any wheel leaves the profile."""
+    profile = simulation_profile(config)
     xs: list[FloatArray] = []
     for v in config.vehicles:
         for t in (0.0, t_end):
             xs.append(wheel_positions(v.model, v.motion, t))
     allx = np.concatenate(xs) if xs else np.zeros(1)
-    check_coverage(config.profile, float(allx.min()), float(allx.max()))
+    check_coverage(profile, float(allx.min()), float(allx.max()))
 
 
 def simulate(config: SimulationConfig,
@@ -177,7 +269,8 @@ def _simulate(config: SimulationConfig,
     if dt != options.dt:
         options = replace(options, dt=dt)
     beam = config.beam
-    stepper = CoupledStepper(beam, config.profile, options)
+    compat = options.vbi2d_compatible
+    stepper = CoupledStepper(beam, simulation_profile(config), options, times=t if compat else None)
     ids = [stepper.add_vehicle(v.model, v.motion, v.name) for v in config.vehicles]
     n_t = t.size
     batches = [stepper.snapshot()]
@@ -198,7 +291,7 @@ def _simulate(config: SimulationConfig,
     u_full = beam.expand(bu)
     vel_full = beam.expand(bv)
     acc_full = beam.expand(ba)
-    disp_static_full, bm_static = _static_response(beam, config.vehicles, rec, n_t)
+    disp_static_full, bm_static = _static_response(beam, config.vehicles, rec, n_t, strict_ends=compat)
     vehicles = []
     for v, r in zip(config.vehicles, rec):
         vehicles.append(VehicleResult(
@@ -225,15 +318,17 @@ def _simulate(config: SimulationConfig,
 
 
 def _static_response(beam: BeamModel, vehicles: tuple[VehicleEntry, ...],
-                     rec: list[dict[str, FloatArray]], n_t: int) -> tuple[FloatArray, FloatArray]:
-    """Quasi-static full-DOF displacement and nodal BM under the static wheel loads."""
+                     rec: list[dict[str, FloatArray]], n_t: int,
+                     strict_ends: bool = False) -> tuple[FloatArray, FloatArray]:
+    """Quasi-static full-DOF displacement and nodal BM under the static wheel loads
+    (``strict_ends``: VBI-2D's exact on-beam test)."""
     if not vehicles:
         zeros = np.zeros((n_t, beam.n_dof))
         return zeros, beam.bending_moment(zeros)
     x = np.concatenate([r["wheel_x"] for r in rec], axis=1)
     loads = np.concatenate([np.broadcast_to(-v.model.static_wheel_loads, r["wheel_x"].shape)
                             for v, r in zip(vehicles, rec)], axis=1)
-    force = np.ascontiguousarray(beam.point_load_vector(x, loads))  # off-beam wheels: nothing
+    force = np.ascontiguousarray(beam.point_load_vector(x, loads, strict_ends))  # off-beam wheels: nothing
     kernel.band_solve_rows(*banded_factor(beam.stiffness), force)  # K⁻¹F, one row per time
     u = beam.expand(force)
     return u, beam.bending_moment(u)
@@ -241,5 +336,5 @@ def _static_response(beam: BeamModel, vehicles: tuple[VehicleEntry, ...],
 
 __all__ = [
     "Direction", "SimulationConfig", "SimulationResult", "VehicleEntry", "VehicleResult",
-    "event_duration", "simulate", "time_grid",
+    "event_duration", "simulate", "simulation_profile", "time_grid", "vbi2d_end_time", "vbi2d_linspace",
 ]

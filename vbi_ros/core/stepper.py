@@ -11,8 +11,14 @@ static equilibrium with each other at t = 0 (a vehicle standing on the bridge de
 with zero velocities and accelerations from the equations of motion. With
 ``vbi2d_compatible=True`` the conventions of VBI-2D are reproduced instead: the beam starts
 undeformed and at rest whatever stands on it, vehicles start in equilibrium on the undeformed
-road, all accelerations start at zero, and the coupling speed of a step is the speed at its
-start (position and profile are taken at its end).
+road, all accelerations start at zero, the coupling speed of a step is the speed at its
+start (position and profile are taken at its end), the profile rate at t = 0 is zero (B25: the
+first column of dh/dt is 0), and a wheel counts as on the bridge by VBI-2D's exact test
+0 <= x <= Lb (B11).
+
+Time: by default each step ends at t + dt. Given ``times`` (a fixed grid such as VBI-2D's
+linspace, :func:`vbi_ros.core.simulate.time_grid`), step k ends exactly at ``times[k + 1]``,
+so that the wheel positions follow from the grid times and are not accumulated step by step.
 
 Solvers (``StepperOptions.solver``): :attr:`SolverKind.FAST` (default) runs each
 :meth:`CoupledStepper.advance` batch in the compiled kernel of :mod:`vbi_ros.core.kernel` on
@@ -130,7 +136,7 @@ class CoupledStepper:
     :meth:`step` or :meth:`run`."""
 
     def __init__(self, beam: BeamModel, profile: RoadProfile, options: StepperOptions,
-                 t0: float = 0.0) -> None:
+                 t0: float = 0.0, times: FloatArray | None = None) -> None:
         self.beam = beam
         self.profile = profile
         self.options = options
@@ -141,6 +147,13 @@ class CoupledStepper:
             self._fast = FastSolver(beam, self.newmark)
         else:
             self._reference = ReferenceSolver(beam, self.newmark)
+        self._grid: FloatArray | None = None
+        if times is not None:
+            grid = np.asarray(times, dtype=np.float64)
+            if grid.ndim != 1 or grid.size < 1 or float(grid[0]) != t0 or np.any(np.diff(grid) <= 0):
+                raise field_error(SolverError, "times", f"{grid.size} samples from {grid.flat[0] if grid.size else None}",
+                                  f"must be a strictly increasing 1-D grid starting at t0 = {t0}")
+            self._grid = grid
         self.t = t0
         self.step_index = 0
         nb = beam.n_free
@@ -192,6 +205,8 @@ class CoupledStepper:
             return
         for st in self._vehicles.values():
             st.contacts = self._contacts(st, self.t, self.t)
+            if self.options.vbi2d_compatible:  # B25: dh/dt starts at 0
+                st.contacts = replace(st.contacts, h_rate=np.zeros_like(st.contacts.h_rate))
         if not self.options.interaction:
             for st in self._vehicles.values():
                 m = st.model
@@ -255,9 +270,9 @@ class CoupledStepper:
         """``n`` steps in one call of the compiled kernel."""
         opts = self.options
         states = self.vehicles
-        times = np.cumsum(np.concatenate([[self.t], np.full(n, opts.dt)]))
+        times = self._step_times(n)
         con = batch_contacts(self.beam, self.profile, [(st.model, st.motion) for st in states], times,
-                             coupling_at_start=opts.vbi2d_compatible)
+                             coupling_at_start=opts.vbi2d_compatible, strict_ends=opts.vbi2d_compatible)
         vset = fast.vehicle_set([st.model for st in states])
 
         def stacked(attr: str) -> FloatArray:
@@ -292,14 +307,15 @@ class CoupledStepper:
         if not self._started:
             self.start()
         t_prev = self.t
-        t_new = t_prev + self.options.dt
+        t_new = float(self._step_times(1)[1])
         nm = self.newmark
         states = self.vehicles
+        compat = self.options.vbi2d_compatible
         contacts = []
         for st in states:
-            speed = float(st.motion.speed(t_prev)) if self.options.vbi2d_compatible else None
+            speed = float(st.motion.speed(t_prev)) if compat else None
             contacts.append(vehicle_contacts(self.beam, self.profile, st.model, st.motion,
-                                             t_prev, t_new, coupling_speed=speed))
+                                             t_prev, t_new, coupling_speed=speed, strict_ends=compat))
         # Moving-load mode: the solver sees every wheel on the rigid road.
         coupled = contacts if self.options.interaction else [
             replace(c, on_beam=np.zeros_like(c.on_beam)) for c in contacts]
@@ -365,8 +381,21 @@ class CoupledStepper:
         return self.beam.expand(self.beam_a)
 
     # ------------------------------------------------------------------ internals
+    def _step_times(self, n: int) -> FloatArray:
+        """Times (n + 1,) of the next ``n`` steps, starting with the current time: t + k·dt
+        accumulated, or the slice of the fixed grid."""
+        if self._grid is None:
+            return np.cumsum(np.concatenate([[self.t], np.full(n, self.options.dt)]))
+        end = self.step_index + n
+        if end >= self._grid.size:
+            raise field_error(SolverError, "times", f"{self._grid.size - 1} steps",
+                              f"the fixed time grid ends at t = {self._grid[-1]:.9g} s; "
+                              f"cannot advance to step {end}")
+        return self._grid[self.step_index:end + 1]
+
     def _contacts(self, st: VehicleState, t_prev: float, t: float) -> VehicleContacts:
-        return vehicle_contacts(self.beam, self.profile, st.model, st.motion, t_prev, t)
+        return vehicle_contacts(self.beam, self.profile, st.model, st.motion, t_prev, t,
+                                strict_ends=self.options.vbi2d_compatible)
 
     def _ext(self, vec: FloatArray) -> FloatArray:
         return np.append(vec, 0.0)
@@ -389,7 +418,7 @@ class CoupledStepper:
         for i, st in enumerate(states):
             con = contacts[i] if contacts is not None else st.contacts
             assert con is not None
-            rows = self.beam.contact_rows(con.x)
+            rows = self.beam.contact_rows(con.x, self.options.vbi2d_compatible)
             np.add.at(load, rows.dofs, -rows.shape * st.contact_force[:, None])
         return load[:-1]
 

@@ -133,5 +133,6 @@ def build(loaded: LoadedScenario, beam: BeamModel | None = None,
         options=stepper_options(sc.solver, step.dt),
         duration=sc.solver.duration,
         free_vibration=sc.solver.free_vibration,
+        steps_per_second=step.steps_per_second,
     )
     return config, step

@@ -2,11 +2,13 @@
 
 Analytic shapes (``smooth``, ``step``, ``ramp``, ``sine``) stay analytic unless a
 ``moving_average`` or ``save`` is asked for, in which case they are sampled on the grid
-x = −length/2 .. length/2 step dx (VBI-2D's grid, default 1000 m at 0.01 m). ``file`` loads a
-sampled profile, ``iso8608`` generates one (:mod:`vbi_ros.core.iso8608`). Every profile can
-then be smoothed by the tyre-patch ``moving_average`` (the given ``window_length`` is honoured,
-unlike VBI-2D) and written to ``save`` (.npz with ``x_m``, ``h_m``, ``Gd_m3``,
-``spatial_frequency_max_per_m``) — generate, then filter, then save, as VBI-2D's B19.
+x = −length/2 .. length/2 step dx (VBI-2D's grid, default 1000 m at 0.01 m); a
+VBI-2D-compatible run samples step, ramp and sine shapes on that grid too, as VBI-2D does
+(:func:`vbi_ros.core.profile.vbi2d_profile`). ``file`` loads a sampled profile, ``iso8608``
+generates one (:mod:`vbi_ros.core.iso8608`). Every profile can then be smoothed by the
+tyre-patch ``moving_average`` (the given ``window_length`` is honoured, unlike VBI-2D) and
+written to ``save`` (.npz with ``x_m``, ``h_m``, ``Gd_m3``, ``spatial_frequency_max_per_m``) —
+generate, then filter, then save, as VBI-2D's B19.
 """
 
 from __future__ import annotations
@@ -162,12 +164,15 @@ def _resolve(path: str, base_dir: Path) -> Path:
 
 
 def _analytic(profile: SmoothRoad | StepRoad | RampRoad | SineRoad) -> RoadProfile:
+    """The exact shape, carrying the grid (``length``, ``dx``) on which VBI-2D would sample it
+    (used in VBI-2D-compatible runs, :func:`vbi_ros.core.profile.vbi2d_profile`)."""
+    grid = {"grid_length": profile.length, "grid_dx": profile.dx}
     if isinstance(profile, StepRoad):
-        return StepProfile(profile.x, profile.height)
+        return StepProfile(profile.x, profile.height, **grid)
     if isinstance(profile, RampRoad):
-        return RampProfile(profile.x_start, profile.x_end, profile.height)
+        return RampProfile(profile.x_start, profile.x_end, profile.height, **grid)
     if isinstance(profile, SineRoad):
-        return SineProfile(profile.wavelength, profile.amplitude, profile.phase)
+        return SineProfile(profile.wavelength, profile.amplitude, profile.phase, **grid)
     return SmoothProfile()
 
 
