@@ -14,7 +14,9 @@ publish_period: 0.05          # s of sim time gathered into one publication (bat
 clock:
   topic: /clock
   type: rosgraph_msgs/msg/Clock
-  qos: clock                  # reliable, keep last 1
+  qos: clock                  # reliable, keep last 1000
+  period: 0.01                # s of sim time between ticks; each message goes out after the
+                              # tick at or after its last sample (10 ms: two Imu samples per topic)
 
 bridge:
   accelerometers:
@@ -108,6 +110,10 @@ ground_truth:
     type: std_msgs/msg/String                   # JSON, one message per vehicle that entered
     topic: /ground_truth/vehicle_list
     qos: latched                                # reliable, transient local, keep last 1000
+  run_info:
+    type: std_msgs/msg/String                   # JSON, once at start-up: scenario, clock epoch
+    topic: /ground_truth/run_info               # (ISO 8601 and ns), dt, clock period
+    qos: latched
 
 traffic:
   inject:

@@ -10,6 +10,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from vbi_ros.bag.epoch import bag_epoch_ns
+from vbi_ros.simtime import format_epoch
 from vbi_ros.bag.reader import BagReader
 
 
@@ -40,6 +42,7 @@ class BagInfo:
     topics: tuple[TopicLine, ...]
     custom_data: dict[str, str]
     attachments: tuple[str, ...]
+    epoch_ns: int = 0  #: clock epoch: the wall-clock date of sim time t = 0 (0: unknown)
 
     @property
     def duration_ns(self) -> int:
@@ -85,6 +88,7 @@ def collect_info(path: Path | str) -> BagInfo:
             topics=topics,
             custom_data=custom,
             attachments=tuple(a.name for a in reader.attachments()),
+            epoch_ns=bag_epoch_ns(reader),
         )
 
 
@@ -115,6 +119,9 @@ def format_info(info: BagInfo) -> str:
         f"{'Duration:':<{label}}{info.duration_ns / 1e9:.9f}s",
         f"{'Start:':<{label}}{_stamp(info.start_ns)}",
         f"{'End:':<{label}}{_stamp(info.end_ns)}",
+        *([f"{'Sim time:':<{label}}{(info.start_ns - info.epoch_ns) / 1e9:.6f} s to "
+           f"{(info.end_ns - info.epoch_ns) / 1e9:.6f} s after t = 0 at {format_epoch(info.epoch_ns)}"]
+          if info.epoch_ns else []),
         f"{'Messages:':<{label}}{info.message_count}",
         f"{'Chunk compression:':<{label}}{', '.join(info.compression) or 'none'}",
     ]

@@ -90,6 +90,8 @@ class LiveEvent:
         self._entries: dict[int, VehicleEntry] = {}
         self._names: set[str] = set()
         self._started = False
+        self._end: float | None = None
+        self.max_delay = self.sensors.max_delay
         for entry in config.vehicles:
             self.queue(entry, 0.0)
 
@@ -128,6 +130,22 @@ class LiveEvent:
         return self.stepper.t
 
     @property
+    def complete_through(self) -> float:
+        """Sim time [s] up to which every sample of every group is out (the engine's time less
+        the longest anti-alias delay)."""
+        return self.t - self.max_delay
+
+    def stop_at(self, t_end: float) -> None:
+        """End the streams at ``t_end`` [s]: later batches drop samples, axle events and joins
+        after it. Keep advancing until :attr:`complete_through` >= ``t_end`` (see
+        :meth:`steps_to_complete`) so each stream ends at its last sample at or before it."""
+        self._end = float(t_end)
+
+    def steps_to_complete(self, t_end: float) -> int:
+        """Steps still needed until every stream is complete through ``t_end`` [s]."""
+        return max(0, math.ceil((t_end + self.max_delay - self.t) / self.dt - 1e-9))
+
+    @property
     def pending(self) -> int:
         """Vehicles queued but not yet in the event."""
         return len(self._queue)
@@ -145,14 +163,16 @@ class LiveEvent:
                    if st.contacts is not None and bool(np.any(st.contacts.on_beam)))
 
     def _join_due(self) -> list[VehicleRecord]:
-        joined = []
+        joined: list[VehicleRecord] = []
+        if self._end is not None and self.t > self._end + 0.5 * self.dt:
+            return joined  # the streams have ended
         while self._queue and self._queue[0].start_time <= self.t + 0.5 * self.dt:
             item = heapq.heappop(self._queue)
             entry = item.entry
             if item.start_time < self.t - 0.5 * self.dt:
                 entry = replace(entry, motion=replace(entry.motion, t_start=self.t))
             vid = self.stepper.add_vehicle(entry.model, entry.motion, entry.name)
-            self.sensors.add_vehicle(vid, entry.name, entry.model)
+            self.sensors.add_vehicle(vid, entry.name, entry.model, self.t)
             self._entries[vid] = entry
             self._names.add(entry.name)
             rec = _record(vid, entry, self.t, self.beam.length)
@@ -212,7 +232,20 @@ class LiveEvent:
         axle_events = sorted((e for vid, vb in batch.vehicles.items() if vid in names
                               for e in self.axle_detectors.push(vid, names[vid], batch.t, vb.wheel_x)),
                              key=lambda e: (e.t, e.detector, e.vehicle, e.wheel))
+        if self._end is not None:
+            end = self._end + 1e-9
+            bridge = [_clip(s, end) for s in bridge]
+            vehicles = {vid: [_clip(s, end) for s in groups] for vid, groups in vehicles.items()}
+            axle_events = [e for e in axle_events if e.t <= end]
         return LiveBatch(batch, bridge, vehicles, joined, left, axle_events)
+
+
+def _clip(samples: Samples, end: float) -> Samples:
+    """``samples`` without those after ``end`` [s]."""
+    if samples.t.size == 0 or samples.t[-1] <= end:
+        return samples
+    keep = samples.t <= end
+    return replace(samples, t=samples.t[keep], values=samples.values[keep])
 
 
 def _record(vid: int, entry: VehicleEntry, t: float, length: float) -> VehicleRecord:

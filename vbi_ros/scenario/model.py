@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from vbi_ros.scenario.fields import (
     Finite,
@@ -31,9 +31,11 @@ from vbi_ros.scenario.profiles import (
     StepRoad,
 )
 from vbi_ros.scenario.vehicles import MODEL_NAMES, VehicleParameters
+from vbi_ros.errors import ScenarioError
+from vbi_ros.simtime import DEFAULT_EPOCH, parse_epoch
 
 __all__ = [
-    "BridgeModel", "DamageModel", "FileRoad", "IsoRoad", "IterationModel", "MovingAverageModel",
+    "BridgeModel", "ClockModel", "DamageModel", "FileRoad", "IsoRoad", "IterationModel", "MovingAverageModel",
     "NewmarkModel", "ProfileModel", "RampRoad", "Scenario", "SineRoad", "SmoothRoad",
     "SolverModel", "StepRoad", "SupportModel", "TAGS",
 ]
@@ -117,6 +119,23 @@ class SolverModel(Strict):
     free_vibration: NonNegative = 0.0
 
 
+class ClockModel(Strict):
+    """Where sim time sits on the calendar: ``epoch`` is the wall-clock date of t = 0, an ISO
+    8601 date-time (UTC unless it has an offset) or ``now``; ROS stamps and bag times are
+    epoch + t (:mod:`vbi_ros.simtime`)."""
+
+    epoch: str = DEFAULT_EPOCH
+
+    @field_validator("epoch")
+    @classmethod
+    def _epoch(cls, value: str) -> str:
+        try:
+            parse_epoch(value)
+        except ScenarioError as exc:
+            raise ValueError(str(exc).split(": ", 1)[-1]) from None
+        return value
+
+
 class Scenario(Strict):
     """A complete event."""
 
@@ -126,6 +145,7 @@ class Scenario(Strict):
     profile: ProfileModel = SmoothRoad(type="smooth")
     vehicles: list[VehicleParameters]
     solver: SolverModel = SolverModel()
+    clock: ClockModel = ClockModel()
 
 
 TAGS = PROFILE_TAGS | DAMAGE_TAGS | frozenset(MODEL_NAMES)

@@ -132,6 +132,7 @@ class GroundTruth(_Strict):
     bridge_shape: RatedTopic
     markers: MarkerTopic
     vehicles_list: Topic
+    run_info: Topic = Topic(type="std_msgs/msg/String", topic="/ground_truth/run_info", qos="latched")
 
 
 class TrafficTopics(_Strict):
@@ -143,11 +144,18 @@ class Diagnostics(Topic):
     period_wall: Annotated[float, Field(gt=0)] = 1.0
 
 
+class ClockTopic(Topic):
+    """``/clock``: published every ``period`` s of sim time, before the messages of that period
+    (none of them carries a sample later than the ``/clock`` before it)."""
+
+    period: Annotated[float, Field(gt=0, le=1.0)] = 0.01
+
+
 class Catalogue(_Strict):
     """The whole catalogue."""
 
     publish_period: Annotated[float, Field(gt=0, le=10)] = 0.05
-    clock: Topic
+    clock: ClockTopic
     bridge: BridgeSensors
     vehicles: VehicleSensors
     ground_truth: GroundTruth

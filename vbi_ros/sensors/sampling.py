@@ -44,7 +44,7 @@ class StreamResampler:
     """Resample an (n, channels) stream with solver step ``dt`` to ``rate`` [Hz]."""
 
     def __init__(self, rate: float, dt: float, n_channels: int, field: str = "rate",
-                 antialias: bool = True) -> None:
+                 antialias: bool = True, start: float = 0.0) -> None:
         if not (math.isfinite(rate) and rate > 0):
             raise field_error(ScenarioError, field, rate, "must be a sample rate > 0 Hz")
         self.rate = float(rate)
@@ -55,7 +55,9 @@ class StreamResampler:
         self._history: FloatArray | None = None  # last (taps - 1) inputs
         self._last_t: float | None = None
         self._last_v: FloatArray | None = None
-        self._next = 0  # index s of the next output sample
+        # Index s of the next output sample: the first at or after ``start`` [s] (a vehicle's
+        # sensors start when it joins, not a filter delay before).
+        self._next = max(0, math.ceil(start * self.rate - 1e-6))
 
     @property
     def delay(self) -> float:

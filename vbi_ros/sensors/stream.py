@@ -124,7 +124,19 @@ class SensorStream:
         spec = getattr(self.catalogue.bridge, group)
         return np.array([s.position(self.beam.length) for s in spec.sensors])
 
-    def add_vehicle(self, vehicle_id: int, name: str, model: VehicleModel) -> None:
+    @property
+    def max_delay(self) -> float:
+        """The longest anti-alias filter delay [s] of any group, vehicles' included: samples up
+        to t are all out once the engine has reached t + max_delay."""
+        cat = self.catalogue
+        rates = [spec.rate for spec in (cat.bridge.accelerometers, cat.bridge.strain_gauges,
+                                        cat.bridge.displacements) if spec.sensors]
+        rates += [cat.vehicles.imu.rate, cat.vehicles.axle_accelerometers.rate]
+        delays = [StreamResampler(r, self.dt, 1).delay for r in rates]
+        return max(delays, default=0.0)
+
+    def add_vehicle(self, vehicle_id: int, name: str, model: VehicleModel, start_time: float = 0.0) -> None:
+        """Sensors of a vehicle that joins at ``start_time`` [s] (its first sample is there)."""
         cat = self.catalogue.vehicles
         probe = VehicleProbe.build(model)
         imu_noise = None
@@ -134,16 +146,17 @@ class SensorStream:
             gyro = NoiseSpec(cat.imu.gyro_noise_density, 0.0, 0.0, 0.0, _seed(self.seed, "gyro", name))
             imu_noise = _PairNoise(acc, gyro, cat.imu.rate)
         imu = _Channel("imu", ("accel_z", "pitch_rate"),
-                       StreamResampler(cat.imu.rate, self.dt, 2, "sensors.vehicles.imu.rate"), imu_noise)  # type: ignore[arg-type]
+                       StreamResampler(cat.imu.rate, self.dt, 2, "sensors.vehicles.imu.rate", start=start_time),
+                       imu_noise)  # type: ignore[arg-type]
         n_axles = len(model.spec.axles)
         axle_names = tuple(f"axle{j + 1}" for j in range(n_axles))
         axles = _Channel("axle_accelerometers", axle_names,
-                         StreamResampler(cat.axle_accelerometers.rate, self.dt, n_axles),
+                         StreamResampler(cat.axle_accelerometers.rate, self.dt, n_axles, start=start_time),
                          self._noise_for(cat.axle_accelerometers, "axles", n_axles, None, name))
         truth_names = ("x", "speed", *(f"contact_force_{k + 1}" for k in range(model.n_wheels)))
         truth = _Channel("vehicle_state", truth_names,
                          StreamResampler(self.catalogue.ground_truth.vehicle_state.rate, self.dt,
-                                         len(truth_names), antialias=False), None)
+                                         len(truth_names), antialias=False, start=start_time), None)
         self._vehicles[vehicle_id] = _VehicleChannels(name, probe, imu, axles, truth, model.n_wheels)
 
     def remove_vehicle(self, vehicle_id: int) -> None:
