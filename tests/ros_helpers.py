@@ -109,5 +109,10 @@ def listener(domain: int) -> Iterator[Listener]:
         lst.close()
 
 
-def stamp_s(stamp: Any) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
+def stamp_s(stamp: Any, epoch_ns: int | None = None) -> float:
+    """Sim time [s] of a stamp: the clock epoch (default: the documented default) subtracted
+    in integer nanoseconds first."""
+    from vbi_ros.simtime import DEFAULT_EPOCH_NS
+
+    epoch = DEFAULT_EPOCH_NS if epoch_ns is None else epoch_ns
+    return (int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec) - epoch) * 1e-9

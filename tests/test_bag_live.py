@@ -5,10 +5,13 @@ decoder), never with vbi_ros code, and compared with (a) a subscriber running al
 recorder and (b) the offline engine (LiveEvent = stepper + SensorStream, noise off, stepped in
 the node's batches), which tells exactly which messages the node published and when.
 
-Log time: the recorder stamps each message with the sim time in effect when it was
-*published* (the last /clock tick before it). The bridge solver publishes a batch's samples
-and then its /clock tick, and the sensor resamplers emit samples with their filter latency, so
-log time = sim time at the start of the batch that emitted the sample >= header stamp.
+The release rule (docs/launch.md, "Subscribing"): sim time advances in /clock steps of
+``clock.period``; a message goes out in the first step whose time is at or after its last
+sample (step k covers ((k-1)·period, k·period]), after that step's /clock. The recorder stamps
+each message with the sim time in effect when it was *published* (the last /clock before it),
+so log time = k·period >= the message's last sample. The run ends at ``duration`` exactly:
+every stream ends with its last sample at or before it, and the last /clock is ``duration``.
+Stamps and /clock carry the clock epoch, 2026-01-01T00:00:00Z (1 767 225 600 s) by default.
 """
 
 from __future__ import annotations
@@ -34,6 +37,9 @@ from ros_helpers import listener
 E01 = SCENARIOS / "e01_example.yaml"
 IMU = "sensor_msgs/msg/Imu"
 DURATION = 1.0  # s of sim time
+
+
+EPOCH_NS = 1_767_225_600 * 1_000_000_000  # 2026-01-01T00:00:00Z, the documented default
 
 
 def to_ns(t: float) -> int:
@@ -91,9 +97,12 @@ def solver_publishers(domain: int) -> list[str]:
 
 
 def offline(duration: float) -> tuple[dict[str, list[tuple[int, object]]], object]:
-    """What bridge_solver publishes for E01 (noise off) on the bridge topics, computed offline:
-    topic -> [(log time ns, payload)], payload = (t, value) per Imu sample, the Samples of a
-    JointTrajectory, or the tick (ns) of /clock."""
+    """What bridge_solver publishes for E01 (noise off) on the bridge topics, computed offline
+    with the release rule of the module docstring: topic -> [(log time ns, payload)] in
+    publication order, payload = (t, value) per Imu sample, the Samples of a JointTrajectory,
+    or the tick (ns) of /clock. Times include the clock epoch."""
+    import math
+
     from vbi_ros.live.event import LiveEvent
     from vbi_ros.scenario import build_config, load_scenario
     from vbi_ros.sensors.catalogue import load_catalogue
@@ -101,37 +110,44 @@ def offline(duration: float) -> tuple[dict[str, list[tuple[int, object]]], objec
     config = build_config(load_scenario(E01))
     cat = load_catalogue(None)
     event = LiveEvent(config, cat, noise=False)
-    out: dict[str, list[tuple[int, object]]] = defaultdict(list)
+    event.stop_at(duration)
+    period = to_ns(cat.clock.period)
+    end_ns = to_ns(duration)
+    last_step = math.ceil(end_ns / period)
     shape_topic = cat.ground_truth.bridge_shape.topic
+    queued: list[tuple[int, int, str, object]] = []  # (step, order, topic, payload)
 
-    def emit(batch: object, log_ns: int) -> None:
+    def release(topic: str, last_sample: float, payload: object) -> None:
+        step = max(0, math.ceil(to_ns(last_sample) / period))
+        queued.append((step, len(queued), topic, payload))
+
+    def emit(batch: object) -> None:
         for s in batch.bridge:  # type: ignore[attr-defined]
             if s.t.size == 0:
                 continue
             if s.group == "bridge_shape":
-                out[shape_topic].append((log_ns, s))
+                release(shape_topic, float(s.t[-1]), s)
                 continue
             spec = getattr(cat.bridge, s.group)
             if spec.type == IMU:
                 for c, sid in enumerate(s.channels):
                     for tk, v in zip(s.t, s.values[:, c]):
-                        out[spec.topic.format(id=sid)].append((log_ns, (float(tk), float(v))))
+                        release(spec.topic.format(id=sid), float(tk), (float(tk), float(v)))
             else:
-                out[spec.topic.format(id=s.group)].append((log_ns, s))
+                release(spec.topic.format(id=s.group), float(s.t[-1]), s)
 
     dt = event.dt
-    steps = max(1, int(round(cat.publish_period / dt)))  # BridgeSolver.steps_per_batch
-    emit(event.start(), 0)
-    out[cat.clock.topic].append((0, 0))
-    while True:  # BridgeSolver._run_batch
-        remaining = int(round((duration - event.t) / dt))
-        if remaining <= 0:
-            break
-        before = to_ns(event.t)
-        emit(event.advance(min(steps, remaining)), before)
-        out[cat.clock.topic].append((to_ns(event.t), to_ns(event.t)))
-        if event.t >= duration - 0.5 * dt:
-            break
+    steps = max(1, int(round(cat.publish_period / dt)))  # the node's batch
+    emit(event.start())
+    while event.complete_through < duration - 1e-12:  # the engine runs ahead of the release
+        emit(event.advance(min(steps, max(1, event.steps_to_complete(duration)))))
+    out: dict[str, list[tuple[int, object]]] = defaultdict(list)
+    for step in range(last_step + 1):
+        tick = EPOCH_NS + min(step * period, end_ns)
+        out[cat.clock.topic].append((tick, tick))
+    for step, _, topic, payload in sorted(queued, key=lambda q: (q[0], q[1])):
+        if step <= last_step:
+            out[topic].append((EPOCH_NS + min(step * period, end_ns), payload))
     return out, cat
 
 
@@ -189,9 +205,6 @@ def test_live_e01_record_read_and_replay(ros_domain_id: int, tmp_path: Path) -> 
                cat.clock.topic: Clock}
     solver_topics = solver_publishers(ros_domain_id)
     assert set(watched) <= set(solver_topics)
-    # recorder: one subscription per topic + its timeline's /clock feed; traffic: /clock;
-    # us: watched
-    wait_for = len(solver_topics) + 2 + len(watched)
     bag = tmp_path / "e01"
     log = tmp_path / "launch.log"
     with listener(ros_domain_id) as lst:
@@ -199,8 +212,7 @@ def test_live_e01_record_read_and_replay(ros_domain_id: int, tmp_path: Path) -> 
             lst.listen(kind, topic, "sensor_stream")
         args = ["-m", "vbi_ros.cli.main", "launch", str(E01), "--rtf", "0", "--duration",
                 str(DURATION), "--record", str(bag), "--grace", "5", "--timeout", "60",
-                "--set", "bridge_solver.noise=false",
-                "--set", f"bridge_solver.wait_for_subscribers={wait_for}"]
+                "--set", "bridge_solver.noise=false", "--wait-for", "test_listener"]
         with process(args, log) as launch:
             assert launch.wait(timeout=70) == 0, log.read_text()[-4000:]
         live = {t: list(m) for t, m in lst.messages.items()}
@@ -248,7 +260,7 @@ def test_live_e01_record_read_and_replay(ros_domain_id: int, tmp_path: Path) -> 
     t_mcap, eps_mcap = channel_values([m for _, m in decoded[strain_topic]], "sg_l2")
     off = [s for _, s in expected[strain_topic]]
     j = off[0].channels.index("sg_l2")
-    t_off = [to_ns(float(t)) for s in off for t in s.t]
+    t_off = [EPOCH_NS + to_ns(float(t)) for s in off for t in s.t]
     eps_off = np.concatenate([s.values[:, j] for s in off])
     assert t_bag == t_mcap == t_off
     assert eps_bag == eps_mcap
@@ -259,7 +271,7 @@ def test_live_e01_record_read_and_replay(ros_domain_id: int, tmp_path: Path) -> 
     acc_off = np.array([v for _, (_, v) in expected[acc_topic]])
     np.testing.assert_allclose(acc, acc_off, rtol=1e-9, atol=1e-9 * np.abs(acc_off - 9.81).max())
     assert [stamp_ns(m.header.stamp) for _, m in got[acc_topic]] == [
-        to_ns(t) for _, (t, _) in expected[acc_topic]]
+        EPOCH_NS + to_ns(t) for _, (t, _) in expected[acc_topic]]
     # what the subscriber got alongside equals the bag, message for message
     for _, m in got[strain_topic][:3]:
         assert m.joint_names == list(live[strain_topic][0].joint_names)
@@ -284,7 +296,7 @@ def test_live_e01_record_read_and_replay(ros_domain_id: int, tmp_path: Path) -> 
     with listener(ros_domain_id) as lst:
         for topic in (strain_topic, acc_topic, disp_topic):
             lst.listen(watched[topic], topic, "sensor_stream")
-        args = ["-m", "vbi_ros.cli.main", "play", str(bag), "--rate", "2", "--delay", "1.0",
+        args = ["-m", "vbi_ros.cli.main", "play", str(bag), "--rate", "2", "--wait-for", "test_listener",
                 "--no-keyboard", "--progress", "off", "--topics", strain_topic, acc_topic,
                 disp_topic]
         with process(args, play_log) as player:
@@ -301,14 +313,13 @@ def test_recorder_killed_mid_run_then_recovered(ros_domain_id: int, tmp_path: Pa
     then see every message up to the last flush, in order and unchanged."""
     expected, cat = offline(3.0)
     strain_topic = cat.bridge.strain_gauges.topic
-    solver_topics = solver_publishers(ros_domain_id)
     bag = tmp_path / "killed"
     rec_log, sol_log = tmp_path / "recorder.log", tmp_path / "solver.log"
     rec_args = ["-m", "vbi_ros.nodes.recorder", "--ros-args", "-p", f"output:={bag}",
                 "-p", "flush_period:=0.2", "-p", "time_source:=sim", "-p", f"scenario:={E01}"]
     sol_args = ["-m", "vbi_ros.nodes.bridge_solver", "--ros-args", "-p", f"scenario:={E01}",
                 "-p", "rtf:=1.0", "-p", "duration:=3.0", "-p", "noise:=false",
-                "-p", f"wait_for_subscribers:={len(solver_topics) + 1}"]  # the recorder's
+                "-p", "wait_for_nodes:=[recorder]"]
     with process(rec_args, rec_log) as recorder, process(sol_args, sol_log) as solver:
         deadline = time.monotonic() + 40
         while b"log times come from /clock" not in rec_log.read_bytes():
@@ -336,7 +347,7 @@ def test_recorder_killed_mid_run_then_recovered(ros_domain_id: int, tmp_path: Pa
     t_mcap, eps_mcap = channel_values([m for _, m in decoded[strain_topic]], "sg_l2")
     off = [s for _, s in want[:n]]
     j = off[0].channels.index("sg_l2")
-    assert t_bag == t_mcap == [to_ns(float(t)) for s in off for t in s.t]
+    assert t_bag == t_mcap == [EPOCH_NS + to_ns(float(t)) for s in off for t in s.t]
     eps_off = np.concatenate([s.values[:, j] for s in off])
     assert eps_bag == eps_mcap
     np.testing.assert_allclose(eps_bag, eps_off, rtol=0, atol=1e-9 * np.abs(eps_off).max())
@@ -365,7 +376,7 @@ def test_nothing_is_lost_when_vehicles_leave_at_full_speed(ros_domain_id: int, t
     assert len(names) == 2
     for topic in [t for t in counts if t.startswith("/vehicles/") and t.endswith("/imu")]:
         last = stamp_ns(got[topic][-1][1].header.stamp)
-        assert 1.0e9 < last < 3.5e9, topic
+        assert 1.0e9 < last - EPOCH_NS < 3.5e9, topic
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["custom_data"]["vbi_ros.messages_dropped"] == "0"
 
@@ -391,7 +402,7 @@ def test_vehicles_joining_mid_run_are_recorded_from_their_first_sample(
     assert len(late) >= 3  # vehicles that joined while the stream ran
     solver = ("/clock", "/bridge/", "/vehicles/", "/ground_truth/")
     assert sum(n for t, n in counts.items() if t.startswith(solver)) == int(final["messages_published"])
-    assert final["late_ticks"] == "0"
+    assert final["vehicles_joined_late"] == "0"
     for v in late:  # first vehicle-state sample at the join (ground truth, no filter delay)
         first = got[f"/ground_truth/vehicles/{v['name']}"][0][1]
-        assert stamp_ns(first.header.stamp) == pytest.approx(v["join_time"] * 1e9, abs=0.011e9)
+        assert stamp_ns(first.header.stamp) - EPOCH_NS == pytest.approx(v["join_time"] * 1e9, abs=0.011e9)

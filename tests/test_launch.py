@@ -20,6 +20,7 @@ import time
 import tomllib
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
@@ -150,10 +151,38 @@ def test_default_graph_of_a_scenario() -> None:
     assert graph.primary == "bridge_solver" and graph.execution is Execution.PROCESSES
     solver = graph.node("bridge_solver")
     assert solver.module == "vbi_ros.nodes.bridge_solver"
+    epoch = "2026-01-01T00:00:00.000Z"  # the documented default clock.epoch
     assert solver.parameters == {"scenario": str(E01), "rtf": 1.0, "scenario_vehicles": False,
-                                 "wait_for_vehicles": 2}
-    assert graph.node("traffic").parameters == {"scenario": str(E01)}
+                                 "wait_for_vehicles": 2, "clock_epoch": epoch}
+    assert graph.node("traffic").parameters == {"scenario": str(E01), "clock_epoch": epoch,
+                                                "use_sim_time": True}
     assert graph.node("traffic").module == "vbi_ros.nodes.traffic"
+
+
+def test_graph_waits_for_its_consumers_and_named_nodes(tmp_path: Path) -> None:
+    """--record/--rerun/--algorithm nodes and every --wait-for node hold t = 0; every node that
+    follows time runs on sim time; one explicit clock epoch for all (``now`` resolved once)."""
+    graph = graph_for_scenario(E01, record_bag=tmp_path / "bag", rerun="spawn",
+                               algorithm="driveby:window=2.5,name=x", algorithm_output=tmp_path / "r.json",
+                               wait_for=["my_bwim", "/ns/other"], clock_epoch="2030-06-01T12:00:00+02:00")
+    assert graph.names == ("recorder", "rerun_bridge", "algorithm_runner", "traffic", "bridge_solver")
+    solver = graph.node("bridge_solver").parameters
+    assert solver["wait_for_nodes"] == ["recorder", "rerun_bridge", "algorithm_runner", "my_bwim", "/ns/other"]
+    assert {n.name for n in graph.nodes if n.parameters.get("use_sim_time")} == {
+        "recorder", "rerun_bridge", "algorithm_runner", "traffic"}
+    assert "use_sim_time" not in solver  # the solver is the clock
+    assert {n.parameters["clock_epoch"] for n in graph.nodes} == {"2030-06-01T10:00:00.000Z"}
+    runner = graph.node("algorithm_runner").parameters
+    assert runner["algorithm"] == "driveby" and json.loads(str(runner["params"])) == {"window": 2.5, "name": "x"}
+    assert runner["output"] == str(tmp_path / "r.json")
+    now = graph_for_scenario(E01, clock_epoch="now").node("traffic").parameters["clock_epoch"]
+    assert abs(datetime.fromisoformat(str(now).replace("Z", "+00:00")).timestamp() - time.time()) < 60
+    with pytest.raises(VbiError, match="--wait-for"):
+        graph_for_scenario(E01, wait_for=["bad name"])
+    with pytest.raises(VbiError, match="clock-epoch"):
+        graph_for_scenario(E01, clock_epoch="yesterday")
+    with pytest.raises(VbiError, match="needs --algorithm"):
+        graph_for_scenario(E01, algorithm_output="r.json")
 
 
 def test_graph_with_recorder_rerun_and_overrides(tmp_path: Path,
@@ -167,10 +196,11 @@ def test_graph_with_recorder_rerun_and_overrides(tmp_path: Path,
     )
     assert graph.names == ("recorder", "rerun_bridge", "traffic", "bridge_solver")
     assert graph.execution is Execution.SINGLE_PROCESS
+    epoch = {"clock_epoch": "2026-01-01T00:00:00.000Z", "use_sim_time": True}
     assert graph.node("recorder").parameters == {
-        "output": str(tmp_path / "bag"), "scenario": str(E01), "time_source": "sim"}
+        "output": str(tmp_path / "bag"), "scenario": str(E01), "time_source": "sim", **epoch}
     assert graph.node("rerun_bridge").parameters == {
-        "mode": "file", "output": str(tmp_path / "out.rrd")}
+        "mode": "file", "output": str(tmp_path / "out.rrd"), **epoch}
     solver = graph.node("bridge_solver").parameters
     assert solver["rtf"] == 4.0 and isinstance(solver["rtf"], float)  # stays a double
     assert solver["duration"] == 12.5 and solver["sensors.rate"] == 200
@@ -178,7 +208,7 @@ def test_graph_with_recorder_rerun_and_overrides(tmp_path: Path,
     assert graph.node("traffic").parameters["names"] == ["a", "b"]
     assert RerunTarget.parse("serve") == RerunTarget(RerunMode.SERVE)
     assert graph_for_scenario(E01, rerun="spawn").node("rerun_bridge").parameters == {
-        "mode": "spawn"}
+        "mode": "spawn", **epoch}
 
 
 def test_random_traffic_waits_for_the_vehicles_sent_before_t0() -> None:

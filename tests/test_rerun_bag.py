@@ -38,8 +38,12 @@ FloatArray = npt.NDArray[np.float64]
 
 # ---------------------------------------------------------------------------- helpers
 
+EPOCH_NS = 1_767_225_600 * 10**9  # the default clock epoch, 2026-01-01T00:00:00Z
+
+
 def rosbags_trajectory(bag: Path, topic: str) -> tuple[list[str], IntArray, FloatArray]:
-    """(joint names, sample times [ns], values) of a JointTrajectory topic, read with rosbags."""
+    """(joint names, sample times [ns of sim time: stamp less the clock epoch], values) of a
+    JointTrajectory topic, read with rosbags."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
@@ -51,7 +55,7 @@ def rosbags_trajectory(bag: Path, topic: str) -> tuple[list[str], IntArray, Floa
         for conn, _, raw in reader.messages(connections=conns):
             msg: Any = reader.deserialize(raw, conn.msgtype)
             names = list(msg.joint_names)
-            t0 = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            t0 = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec - EPOCH_NS
             for p in msg.points:
                 times.append(t0 + p.time_from_start.sec * 10**9 + p.time_from_start.nanosec)
                 rows.append(list(p.positions))

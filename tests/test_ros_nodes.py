@@ -40,6 +40,7 @@ def test_streamed_e01_equals_offline_simulation(tmp_path: Path, ros_domain_id: i
 
     cat = catalogue(tmp_path, **{
         "publish_period": 0.001,
+        "clock.period": 0.001,  # one /clock per step
         "bridge.accelerometers.rate": 1000.0,
         "bridge.strain_gauges.rate": 1000.0,
         "bridge.strain_gauges.gauge_length": 1.25,  # two elements around mid-span
@@ -234,7 +235,7 @@ def test_markers_follow_their_sim_rate_and_are_thinned_in_wall_time(
             Parameter("scenario", value=str(E01)), Parameter("sensors", value=str(cat)),
             Parameter("rtf", value=0.0), Parameter("duration", value=20.0)])
         capture = _Capture()
-        node._pubs["markers"] = capture
+        node._by_topic["/ground_truth/markers"] = capture  # the node publishes by topic
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         start = time.monotonic()

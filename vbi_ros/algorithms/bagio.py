@@ -25,6 +25,7 @@ from vbi_ros.nodes import messages
 from vbi_ros.nodes.serialize import ImuEncoder, bridge_imu_encoder, encode_channels, to_ns, vehicle_imu_encoder
 from vbi_ros.sensors.axle_detectors import AxleEvent
 from vbi_ros.sensors.catalogue import Catalogue
+from vbi_ros.simtime import DEFAULT_EPOCH_NS, format_epoch
 
 FloatArray = NDArray[np.float64]
 IMU_TYPE = "sensor_msgs/msg/Imu"
@@ -36,11 +37,14 @@ class StreamBagSink:
     """Writes the stream it receives to the bag folder ``path`` (must not exist)."""
 
     def __init__(self, path: str | Path, catalogue: Catalogue, scenario_text: str = "",
-                 scenario_name: str = "scenario.yaml") -> None:
+                 scenario_name: str = "scenario.yaml", epoch_ns: int = DEFAULT_EPOCH_NS) -> None:
         self.catalogue = catalogue
+        self.epoch_ns = int(epoch_ns)  #: stamps and log times are epoch + sim time
         self.writer = BagWriter(path)
         self.writer.set_provenance(Provenance("sim_time", scenario_name, scenario_text,
-                                              {"writer": "vbi_ros.algorithms.bagio"}))
+                                              {"writer": "vbi_ros.algorithms.bagio",
+                                               "clock_epoch": format_epoch(self.epoch_ns),
+                                               "clock_epoch_ns": str(self.epoch_ns)}))
         self._ids: dict[str, int] = {}
         self._imu: dict[str, ImuEncoder] = {}  # topic -> encoder
 
@@ -52,7 +56,7 @@ class StreamBagSink:
         return tid
 
     def _write(self, topic: str, type_name: str, t: float, msg: Any) -> None:
-        self._write_raw(topic, type_name, messages.to_ns(t), serialize_message(msg))
+        self._write_raw(topic, type_name, self.epoch_ns + messages.to_ns(t), serialize_message(msg))
 
     def _write_raw(self, topic: str, type_name: str, stamp_ns: int, data: bytes) -> None:
         self.writer.write(self._topic(topic, type_name), stamp_ns, data)
@@ -60,7 +64,7 @@ class StreamBagSink:
     def _write_imu(self, topic: str, t: FloatArray, raws: list[bytes]) -> None:
         """One serialised Imu per sample time ``t`` (m,) [s]."""
         for stamp, data in zip(to_ns(t).tolist(), raws):
-            self._write_raw(topic, IMU_TYPE, stamp, data)
+            self._write_raw(topic, IMU_TYPE, self.epoch_ns + stamp, data)
 
     def samples(self, group: str, channels: tuple[str, ...], t: FloatArray, values: FloatArray) -> None:
         cat = self.catalogue
@@ -72,21 +76,24 @@ class StreamBagSink:
                     topic = spec.topic.format(id=sid)
                     if topic not in self._imu:
                         self._imu[topic] = bridge_imu_encoder(spec, sid)
-                    self._write_imu(topic, t, self._imu[topic].encode(t, values[:, c]))
+                    self._write_imu(topic, t, self._imu[topic].encode(t, values[:, c], epoch_ns=self.epoch_ns))
             else:
-                self._write_raw(spec.topic.format(id=group), TRAJ_TYPE, messages.to_ns(float(t[0])),
-                                encode_channels(group, channels, t, values))
+                self._write_raw(spec.topic.format(id=group), TRAJ_TYPE,
+                                self.epoch_ns + messages.to_ns(float(t[0])),
+                                encode_channels(group, channels, t, values, epoch_ns=self.epoch_ns))
             return
         name, kind = parsed
         if kind == VehicleGroup.IMU and cat.vehicles.imu.type == IMU_TYPE:
             topic = cat.vehicles.imu.topic.format(name=name)
             if topic not in self._imu:
                 self._imu[topic] = vehicle_imu_encoder(cat.vehicles.imu, name)
-            self._write_imu(topic, t, self._imu[topic].encode(t, values[:, 0], values[:, 1]))
+            self._write_imu(topic, t, self._imu[topic].encode(t, values[:, 0], values[:, 1],
+                                                              epoch_ns=self.epoch_ns))
         else:
             spec = cat.vehicles.imu if kind == VehicleGroup.IMU else cat.vehicles.axle_accelerometers
-            self._write_raw(spec.topic.format(name=name), TRAJ_TYPE, messages.to_ns(float(t[0])),
-                            encode_channels(f"{name}/{kind.value}", channels, t, values))
+            self._write_raw(spec.topic.format(name=name), TRAJ_TYPE,
+                            self.epoch_ns + messages.to_ns(float(t[0])),
+                            encode_channels(f"{name}/{kind.value}", channels, t, values, epoch_ns=self.epoch_ns))
 
     def axle_event(self, event: AxleEvent) -> None:
         self._write(self.catalogue.bridge.axle_detectors.topic, STRING_TYPE, event.t,

@@ -65,8 +65,9 @@ def _template_regex(template: str) -> re.Pattern[str]:
 class MessageDecoder:
     """Routes topics of ``catalogue`` and decodes their messages."""
 
-    def __init__(self, catalogue: Catalogue) -> None:
+    def __init__(self, catalogue: Catalogue, epoch_ns: int = 0) -> None:
         self.catalogue = catalogue
+        self.epoch_ns = int(epoch_ns)  #: stamps are epoch + sim time (vbi_ros.simtime)
         br = catalogue.bridge
         self._static: dict[str, TopicRoute] = {}
         for group in ("accelerometers", "strain_gauges", "displacements"):
@@ -138,18 +139,18 @@ class MessageDecoder:
             points = list(msg.points)
             if not points:
                 return []
-            t0 = _stamp(msg)
+            t0 = _stamp(msg) - self.epoch_ns
             t = np.array([(t0 + int(p.time_from_start.sec) * 1_000_000_000 + int(p.time_from_start.nanosec))
                           * 1e-9 for p in points])
             values = np.array([list(p.positions) for p in points], dtype=np.float64)
             group = route.group if kind == TopicKind.BRIDGE_CHANNELS else vehicle_group(route.group, VehicleGroup.AXLES)
             return [Samples(group, tuple(msg.joint_names), t, values.reshape(t.size, -1))]
         if kind == TopicKind.BRIDGE_IMU:
-            return [Samples(route.group, (route.channel,), np.array([_stamp(msg) * 1e-9]),
+            return [Samples(route.group, (route.channel,), np.array([(_stamp(msg) - self.epoch_ns) * 1e-9]),
                                np.array([[float(msg.linear_acceleration.z)]]))]
         if kind == TopicKind.VEHICLE_IMU:
             return [Samples(vehicle_group(route.group, VehicleGroup.IMU), ("accel_z", "pitch_rate"),
-                               np.array([_stamp(msg) * 1e-9]),
+                               np.array([(_stamp(msg) - self.epoch_ns) * 1e-9]),
                                np.array([[float(msg.linear_acceleration.z), float(msg.angular_velocity.y)]]))]
         if kind == TopicKind.AXLE_EVENTS:
             return [AxleEvent.from_json(str(msg.data))]

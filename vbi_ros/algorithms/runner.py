@@ -464,11 +464,12 @@ def stream_bag(path: str | Path, catalogue: Catalogue, sinks: Sequence[StreamSin
     """
     from rclpy.serialization import deserialize_message
 
+    from vbi_ros.bag.epoch import bag_epoch_ns
     from vbi_ros.bag.reader import BagReader
     from vbi_ros.nodes.ros_support import import_message_type
 
-    decoder = MessageDecoder(catalogue)
     with BagReader(path) as reader:
+        decoder = MessageDecoder(catalogue, bag_epoch_ns(reader))  # stamps -> sim time
         topics = {t.name: t for t in reader.topics}
         missing = decoder.missing(requirements, topics)
         if missing:

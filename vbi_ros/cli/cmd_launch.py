@@ -56,6 +56,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--rerun", default=None, metavar="{spawn,serve,FILE.rrd}",
                    help="also stream to Rerun: spawn a viewer, serve the web viewer, or write "
                    "FILE.rrd")
+    p.add_argument("--wait-for", dest="wait_for", action="append", default=[], metavar="NODE",
+                   help="do not start sim time t = 0 until this node is in the ROS graph with its "
+                   "subscriptions matched (repeatable; --record/--rerun/--algorithm wait for theirs)")
+    p.add_argument("--algorithm", default=None, metavar="NAME[:PARAM=VALUE,...]",
+                   help="also run a monitoring algorithm live (bwim, driveby, module:Class)")
+    p.add_argument("--algorithm-output", default=None, metavar="R.json",
+                   help="write the live algorithm's results (with the ground truth) here at the end")
+    p.add_argument("--clock-epoch", default=None, metavar="ISO8601|now",
+                   help="wall-clock date of sim time t = 0 in every stamp (default: the scenario's "
+                   "clock.epoch, 2026-01-01T00:00:00Z)")
     p.add_argument("--single-process", action="store_true",
                    help="run every node in this process with one SingleThreadedExecutor")
     p.add_argument("--set", dest="overrides", action="append", default=[],
@@ -91,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
     graph = graph_for_scenario(
         args.scenario, rtf=args.rtf, duration=args.duration, record_bag=args.record,
         rerun=args.rerun, single_process=args.single_process, extra=args.overrides,
+        wait_for=args.wait_for, algorithm=args.algorithm, algorithm_output=args.algorithm_output,
+        clock_epoch=args.clock_epoch,
     )
     if args.dry_run:
         for spec in graph.nodes:

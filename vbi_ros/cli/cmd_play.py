@@ -32,7 +32,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--clock", choices=["auto", "on", "off"], default="auto",
                    help="synthesise /clock: auto (if the bag has none), on, off")
     p.add_argument("--clock-rate", type=float, default=100.0, help="/clock rate, Hz")
-    p.add_argument("--delay", type=float, default=0.5, help="wall seconds to wait before playing")
+    p.add_argument("--delay", type=float, default=-1.0,
+                   help="wall seconds to discover running subscribers before playing; each one "
+                   "found is confirmed (both ends matched) before the first message (default "
+                   "0.5; up to 3.5 s while none has been found; 0: start at once)")
+    p.add_argument("--wait-for", dest="wait_for", action="append", default=[], metavar="NODE",
+                   help="do not start until this node subscribes (matched); repeatable")
+    p.add_argument("--flow-control", choices=["subscribers", "acks"], default="subscribers",
+                   help="subscribers: never faster than a subscriber takes (default); acks: only "
+                   "DDS acknowledgements (bag timing first)")
     p.add_argument("--start-paused", action="store_true", help="start paused")
     p.add_argument("--progress", choices=["auto", "on", "off"], default="auto",
                    help="progress line on stderr (auto: on a terminal)")
@@ -57,7 +65,10 @@ def node_args(args: argparse.Namespace) -> list[str]:
         "start_paused": bool(args.start_paused),
         "progress": args.progress,
         "keyboard": not args.no_keyboard,
+        "flow_control": args.flow_control,
     }
+    if args.wait_for:
+        params["wait_for"] = list(args.wait_for)
     for rule in args.remap:
         if ":=" not in rule:
             from vbi_ros.bag.errors import BagError

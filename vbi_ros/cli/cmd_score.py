@@ -11,7 +11,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     """Add the ``score`` sub-command."""
     p = subparsers.add_parser("score", help="score algorithm results against ground truth")
     p.add_argument("results", help="RESULTS.json of vbi-ros run-algorithm (or a list of results)")
-    p.add_argument("ground_truth", help="GROUND_TRUTH.json: vehicle records and/or bridge frequencies")
+    p.add_argument("ground_truth", nargs="?", default=None,
+                   help="GROUND_TRUTH.json: vehicle records and/or bridge frequencies (default: the "
+                   "'ground_truth' that `vbi-ros launch --algorithm-output` writes into RESULTS.json)")
     p.add_argument("-o", "--output", help="write the full scores as JSON here")
     p.add_argument("--damaged", nargs="+", metavar=("RESULTS", "GROUND_TRUTH"),
                    help="drive-by results (and truth) on the damaged bridge: detectability test")
@@ -34,7 +36,15 @@ def run(args: argparse.Namespace) -> int:
             raise VbiError("--damaged: give RESULTS [GROUND_TRUTH]")
         damaged = load_json(args.damaged[0], "results")
         damaged_truth = load_json(args.damaged[1], "ground truth") if len(args.damaged) == 2 else None
-    scores = score(load_json(args.results, "results"), load_json(args.ground_truth, "ground truth"),
+    results = load_json(args.results, "results")
+    if args.ground_truth is not None:
+        truth = load_json(args.ground_truth, "ground truth")
+    elif isinstance(results, dict) and isinstance(results.get("ground_truth"), dict):
+        truth = results["ground_truth"]
+    else:
+        raise VbiError(f"{args.results}: holds no ground truth; give GROUND_TRUTH.json "
+                       "(vbi-ros run-algorithm --ground-truth writes one)")
+    scores = score(results, truth,
                    damaged_results=damaged, damaged_truth=damaged_truth,
                    include_multiple=args.include_multiple, required_fraction=args.required_fraction)
     for line in summary_lines(scores):

@@ -46,3 +46,12 @@ def write_atomic(path: Path, writer: Callable[[Path], None], suffix: str = "") -
             writer(tmp)
     except OSError as exc:
         raise OutputError(f"{path}: cannot write ({exc.strerror or exc})") from None
+
+
+def write_json_atomic(path: str | Path, document: object) -> None:
+    """Write ``document`` as indented JSON (sorted keys) to ``path``, atomically."""
+    import json
+
+    target = Path(path)
+    with atomic_path(target) as tmp:
+        tmp.write_text(json.dumps(document, indent=1, sort_keys=True), encoding="utf-8")

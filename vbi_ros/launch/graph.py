@@ -32,6 +32,7 @@ BRIDGE_SOLVER = "bridge_solver"
 TRAFFIC = "traffic"
 RECORDER = "recorder"
 RERUN_BRIDGE = "rerun_bridge"
+ALGORITHM_RUNNER = "algorithm_runner"
 
 #: Node name -> Python module run with ``python -m`` (and imported in single-process mode).
 NODE_MODULES: Mapping[str, str] = {
@@ -39,10 +40,14 @@ NODE_MODULES: Mapping[str, str] = {
     TRAFFIC: "vbi_ros.nodes.traffic",
     RECORDER: "vbi_ros.nodes.recorder",
     RERUN_BRIDGE: "vbi_ros.nodes.rerun_bridge",
+    ALGORITHM_RUNNER: "vbi_ros.nodes.algorithm_runner",
 }
 
 #: Start order of the default graph (nodes not in the graph are skipped).
-START_ORDER: tuple[str, ...] = (RECORDER, RERUN_BRIDGE, TRAFFIC, BRIDGE_SOLVER)
+START_ORDER: tuple[str, ...] = (RECORDER, RERUN_BRIDGE, ALGORITHM_RUNNER, TRAFFIC, BRIDGE_SOLVER)
+
+#: Nodes that follow sim time (``use_sim_time: true``); the bridge solver is the clock.
+SIM_TIME_NODES: frozenset[str] = frozenset({TRAFFIC, RECORDER, RERUN_BRIDGE, ALGORITHM_RUNNER})
 
 #: The node whose successful exit (status 0) ends the whole launch.
 PRIMARY_NODE = BRIDGE_SOLVER
@@ -207,8 +212,8 @@ def parse_override(text: str) -> tuple[str, str, ParamValue]:
     return node, key, value
 
 
-def count_vehicles(scenario_path: Path) -> int:
-    """Length of the scenario file's ``vehicles:`` list (0 if absent); no other processing."""
+def _scenario_yaml(scenario_path: Path) -> dict[str, object]:
+    """The scenario file as a mapping (no schema check: the nodes validate it)."""
     try:
         data = yaml.safe_load(scenario_path.read_text(encoding="utf-8"))
     except FileNotFoundError:
@@ -220,12 +225,32 @@ def count_vehicles(scenario_path: Path) -> int:
         raise ScenarioError(f"scenario = {str(scenario_path)!r}: invalid YAML: {first}") from None
     if not isinstance(data, dict):
         raise ScenarioError(f"scenario = {str(scenario_path)!r}: must be a YAML mapping")
-    vehicles = data.get("vehicles", [])
+    return data
+
+
+def count_vehicles(scenario_path: Path) -> int:
+    """Length of the scenario file's ``vehicles:`` list (0 if absent); no other processing."""
+    vehicles = _scenario_yaml(scenario_path).get("vehicles", [])
     if vehicles is None:
         return 0
     if not isinstance(vehicles, list):
         raise ScenarioError(f"vehicles = {vehicles!r}: must be a list")
     return len(vehicles)
+
+
+def resolve_epoch(scenario_path: Path, override: str | None = None) -> str:
+    """The clock epoch of a launch, as an explicit ISO 8601 date-time every node gets:
+    ``override`` (``--clock-epoch``), else the scenario's ``clock.epoch``, else the default;
+    ``now`` is resolved here, once, so that all nodes agree."""
+    from vbi_ros.simtime import DEFAULT_EPOCH, format_epoch, parse_epoch
+
+    if override is not None and override.strip():
+        text, field = override, "--clock-epoch"
+    else:
+        clock = _scenario_yaml(scenario_path).get("clock") or {}
+        text = str(clock.get("epoch", DEFAULT_EPOCH)) if isinstance(clock, dict) else DEFAULT_EPOCH
+        field = "clock.epoch"
+    return format_epoch(parse_epoch(text, field))
 
 
 # -- the default graph: one small function per node ----------------------------------------
@@ -261,6 +286,47 @@ def _rerun_bridge(target: RerunTarget) -> dict[str, ParamValue]:
     return params
 
 
+@dataclass(frozen=True)
+class AlgorithmSpec:
+    """A parsed ``--algorithm NAME[:PARAM=VALUE,...]``: the algorithm (``bwim``, ``driveby``,
+    ``module:Class``, ``file.py:Class``) and its parameters (values are YAML scalars)."""
+
+    name: str
+    params: Mapping[str, object] = field(default_factory=dict)
+
+    @staticmethod
+    def parse(text: str) -> AlgorithmSpec:
+        """``bwim``, ``driveby:window=2.0,band=0.5``, ``pkg.mod:Class:k=1``. The parameters
+        follow the last ``:`` when that part holds ``=``. Raises :class:`VbiError`."""
+        value = text.strip()
+        head, sep, tail = value.rpartition(":")
+        params: dict[str, object] = {}
+        if sep and "=" in tail:
+            for item in tail.split(","):
+                key, eq, raw = item.partition("=")
+                if not eq or not key.strip() or not _PARAM_NAME.match(key.strip()):
+                    raise VbiError(f"--algorithm {text!r}: parameter {item!r} is not KEY=VALUE")
+                try:
+                    params[key.strip()] = yaml.safe_load(raw) if raw.strip() else ""
+                except yaml.YAMLError:
+                    raise VbiError(f"--algorithm {text!r}: value of {key.strip()} is not valid YAML") from None
+            value = head
+        if not value:
+            raise VbiError(f"--algorithm {text!r}: expected NAME[:PARAM=VALUE,...], e.g. bwim")
+        return AlgorithmSpec(value, params)
+
+
+def _algorithm_runner(scenario: Path, spec: AlgorithmSpec, output: Path | None) -> dict[str, ParamValue]:
+    import json
+
+    params: dict[str, ParamValue] = {"algorithm": spec.name, "scenario": str(scenario)}
+    if spec.params:
+        params["params"] = json.dumps(dict(spec.params), sort_keys=True)
+    if output is not None:
+        params["output"] = str(output)
+    return params
+
+
 def graph_for_scenario(
     scenario_path: str | Path,
     *,
@@ -270,12 +336,21 @@ def graph_for_scenario(
     rerun: str | RerunTarget | None = None,
     single_process: bool = False,
     extra: Sequence[str] = (),
+    wait_for: Sequence[str] = (),
+    algorithm: str | AlgorithmSpec | None = None,
+    algorithm_output: str | Path | None = None,
+    clock_epoch: str | None = None,
 ) -> GraphSpec:
-    """The default graph of a scenario: bridge_solver + traffic (+ recorder, + rerun_bridge).
+    """The default graph of a scenario: bridge_solver + traffic (+ recorder, + rerun_bridge,
+    + algorithm_runner).
 
-    ``rtf`` is the real-time factor (0: as fast as possible), ``duration`` the simulated time
-    after which the bridge solver stops (None: its default, run until stopped), ``record_bag`` adds a recorder writing that bag folder,
-    ``rerun`` (``spawn``, ``serve`` or ``FILE.rrd``) adds the Rerun bridge, and ``extra`` holds
+    ``rtf`` is the real-time factor (0: as fast as the subscribers take the data), ``duration``
+    the simulated time after which the bridge solver stops (None: its default, run until
+    stopped), ``record_bag`` adds a recorder writing that bag folder, ``rerun`` (``spawn``,
+    ``serve`` or ``FILE.rrd``) adds the Rerun bridge, ``algorithm`` adds the algorithm runner
+    (results to ``algorithm_output``), ``wait_for`` names other nodes whose subscriptions sim
+    time t = 0 waits for (the recorder, Rerun bridge and algorithm runner are always waited for),
+    ``clock_epoch`` overrides the scenario's ``clock.epoch``, and ``extra`` holds
     ``NODE.PARAM=VALUE`` overrides applied last. Paths are made absolute. Raises
     :class:`VbiError` (missing scenario file, bad values).
     """
@@ -283,21 +358,38 @@ def graph_for_scenario(
     if not scenario.is_file():
         raise ScenarioError(f"scenario = {str(scenario_path)!r}: no such file")
     if not rtf >= 0.0:
-        raise VbiError(f"rtf = {rtf!r}: must be >= 0 (0: as fast as possible)")
+        raise VbiError(f"rtf = {rtf!r}: must be >= 0 (0: as fast as the subscribers take the data)")
     if duration is not None and not duration > 0.0:
         raise VbiError(f"duration = {duration!r}: must be > 0 (seconds of simulated time)")
+    for name in wait_for:
+        if not re.match(r"/?([A-Za-z_][A-Za-z0-9_]*/)*[A-Za-z_][A-Za-z0-9_]*\Z", name.strip()):
+            raise VbiError(f"--wait-for {name!r}: a ROS node name (letters, digits, _; optional /namespace/)")
     vehicles = count_vehicles(scenario)
+    epoch = resolve_epoch(scenario, clock_epoch)
     params: dict[str, dict[str, ParamValue]] = {
         BRIDGE_SOLVER: _bridge_solver(scenario, rtf, duration, vehicles),
         TRAFFIC: _traffic(scenario),
     }
     if record_bag is not None and str(record_bag):
         params[RECORDER] = _recorder(scenario, Path(record_bag).expanduser().resolve())
-        # Start the clock only once the recorder listens on every bridge topic.
-        params[BRIDGE_SOLVER]["wait_for_all_topics"] = 1
     if rerun is not None:
         target = rerun if isinstance(rerun, RerunTarget) else RerunTarget.parse(rerun)
         params[RERUN_BRIDGE] = _rerun_bridge(target)
+    if algorithm is not None:
+        spec = algorithm if isinstance(algorithm, AlgorithmSpec) else AlgorithmSpec.parse(algorithm)
+        out = Path(algorithm_output).expanduser().resolve() if algorithm_output else None
+        params[ALGORITHM_RUNNER] = _algorithm_runner(scenario, spec, out)
+    elif algorithm_output:
+        raise VbiError(f"--algorithm-output {str(algorithm_output)!r}: needs --algorithm")
+    # Sim time t = 0 waits for every consumer of the graph, and for the named nodes.
+    waited = [name for name in (RECORDER, RERUN_BRIDGE, ALGORITHM_RUNNER) if name in params]
+    waited += [n.strip() for n in wait_for if n.strip() not in waited]
+    if waited:
+        params[BRIDGE_SOLVER]["wait_for_nodes"] = waited
+    for name, node_params in params.items():
+        node_params["clock_epoch"] = epoch
+        if name in SIM_TIME_NODES:
+            node_params["use_sim_time"] = True
     nodes = tuple(
         NodeSpec(name=name, module=NODE_MODULES[name], parameters=params[name])
         for name in START_ORDER if name in params

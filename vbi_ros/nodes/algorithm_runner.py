@@ -33,14 +33,25 @@ from vbi_ros.algorithms.decode import MessageDecoder, SampleBatcher, TopicKind, 
 from vbi_ros.sensors.stream import Samples
 from vbi_ros.algorithms.runner import Harness, _beam_from_yaml, context_for, load_algorithm
 from vbi_ros.errors import VbiError
+from vbi_ros.io.atomic import write_json_atomic
 from vbi_ros.launch.single_process import run_standalone
 from vbi_ros.nodes.qos import profile
-from vbi_ros.nodes.ros_support import declare_float, declare_str, import_message_type
+from vbi_ros.nodes.simclock import poll_sim_time
+from vbi_ros.nodes.ros_support import declare_clock_epoch, declare_float, declare_str, import_message_type, wall_timer
 from vbi_ros.sensors.axle_detectors import AxleEvent
 from vbi_ros.sensors.catalogue import load_catalogue
 
 NODE_NAME = "algorithm_runner"
+LATE_START_S = 0.1
+"""A first sensor sample later than this [s of sim time] means the runner missed the start."""
 RESULTS_TOPIC = "/algorithm/results"
+
+
+def _scenario_epoch(text: str) -> str | None:
+    data = yaml.safe_load(text)
+    clock = data.get("clock") if isinstance(data, dict) else None
+    epoch = clock.get("epoch") if isinstance(clock, dict) else None
+    return str(epoch) if epoch is not None else None
 
 
 def _params(text: str) -> dict[str, Any]:
@@ -58,6 +69,7 @@ class AlgorithmRunner(Node):
 
     def __init__(self, name: str = NODE_NAME, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
+        poll_sim_time(self)
         algorithm = declare_str(self, "algorithm", "", "bwim | driveby | module:Class")
         params = declare_str(self, "params", "", "algorithm parameters (YAML mapping or file)")
         scenario = declare_str(self, "scenario", "", "scenario YAML of the bridge model")
@@ -70,11 +82,18 @@ class AlgorithmRunner(Node):
         if not scenario:
             raise VbiError("parameter scenario: required (the bridge model's scenario YAML)")
         self.catalogue = load_catalogue(sensors or None)
-        beam = _beam_from_yaml(Path(scenario).read_text(encoding="utf-8"), scenario)
+        scenario_text = Path(scenario).read_text(encoding="utf-8")
+        beam = _beam_from_yaml(scenario_text, scenario)
+        self.epoch_ns = declare_clock_epoch(self, _scenario_epoch(scenario_text))
+        self._scenario = scenario
         self.algorithm_name = algorithm
         self.harness = Harness(load_algorithm(algorithm, _params(params)), context_for(self.catalogue, beam, "live"),
                                algorithm)
-        self.decoder = MessageDecoder(self.catalogue)
+        self.decoder = MessageDecoder(self.catalogue, self.epoch_ns)
+        self._vehicles: list[dict[str, Any]] = []  # ground truth: the vehicle list records
+        self._first_t: float | None = None
+        self._last_t: float | None = None
+        self._samples = 0
         self.batcher = SampleBatcher(block=64)
         self._reported_failures = 0
         self._pub = self.create_publisher(String, topic, profile("latched"))
@@ -88,7 +107,7 @@ class AlgorithmRunner(Node):
                TopicKind.VEHICLE_LIST: cat.ground_truth.vehicles_list.qos}
         for name, route in static:
             self._subscribe(name, types[route.kind], route, qos.get(route.kind, "sensor_stream"))
-        self.create_timer(period, self._poll)
+        wall_timer(self, period, self._poll)
         self._log().info(f"{algorithm}: listening on {len(self._subs)} topics, results on {topic}")
 
     def _log(self) -> Any:
@@ -112,10 +131,13 @@ class AlgorithmRunner(Node):
             return
         for it in items:
             if isinstance(it, VehicleItem):
+                self._vehicles.append(dict(it.record))
                 self._on_vehicle(it.record)
             elif isinstance(it, AxleEvent):
                 self._push(self.batcher.flush())
                 self.harness.axle_event(it)
+            elif it.t.size == 0:
+                continue
             elif it.t.size == 1:
                 self._push(self.batcher.add(it))
             else:
@@ -123,6 +145,11 @@ class AlgorithmRunner(Node):
 
     def _push(self, items: Sequence[Samples]) -> None:
         for it in items:
+            if it.t.size:
+                first, last = float(it.t[0]), float(it.t[-1])
+                self._first_t = first if self._first_t is None else min(self._first_t, first)
+                self._last_t = last if self._last_t is None else max(self._last_t, last)
+                self._samples += int(it.t.size)
             self.harness.samples(it.group, it.channels, it.t, it.values)
 
     def _on_vehicle(self, record: dict[str, Any]) -> None:
@@ -150,12 +177,27 @@ class AlgorithmRunner(Node):
         self._publish_new()
 
     def finish(self) -> int:
-        """Flush, let the algorithm finish, publish the last results and write ``output``."""
+        """Flush, let the algorithm finish, publish the last results and write ``output`` with
+        the source description and the ground truth (what ``vbi-ros score`` needs)."""
         self._push(self.batcher.flush())
         report = self.harness.finish()
         self._publish_new()
+        late = LATE_START_S
+        if self._samples == 0:
+            self._log().warn("received no sensor samples: the results are empty (was the runner "
+                             "started after the simulation? launch it with --algorithm, or wait for it)")
+        elif self._first_t is not None and self._first_t > late:
+            self._log().warn(f"the first sensor sample is at t = {self._first_t:.3f} s: the results "
+                             "miss the start of the run (the runner joined late)")
         if self.output:
-            report.write(self.output)
+            doc = report.as_dict()
+            doc["source"] = {"kind": "live", "scenario": self._scenario,
+                             "clock_epoch_ns": self.epoch_ns, "samples": self._samples,
+                             "first_sample_t": self._first_t, "last_sample_t": self._last_t}
+            doc["ground_truth"] = {"vehicles": self._vehicles,
+                                   "bridge": {"length": report.context.bridge_length,
+                                              "frequencies_hz": list(report.context.frequencies_hz)}}
+            write_json_atomic(self.output, doc)
         return 0
 
 

@@ -1,21 +1,46 @@
 """bridge_solver node: advances the coupled bridge–vehicle event and publishes its sensors.
 
 Thin adapter: parameters -> engine config (:class:`~vbi_ros.live.event.LiveEvent`) -> step ->
-publish. A wall timer drives the stepping: each tick advances sim time to ``rtf`` × the wall
-time elapsed (``rtf = 0``: as fast as the subscribers acknowledge, nothing lost), one
-``publish_period`` batch at a time, and publishes every sample with its sim-time stamp and
-``/clock`` after each batch. Vehicles arrive as JSON on the traffic inject topic.
+publish. The engine runs a little ahead of what is published (the sensors' anti-alias filters
+need the future); every message is queued with its release time, the time of its last sample
+(:mod:`vbi_ros.live.release`). Sim time advances in ``clock.period`` steps (10 ms): for each
+step the node publishes ``/clock`` first, then the step's messages, so no message carries a
+sample later than the ``/clock`` published before it, and a 200 Hz ``Imu`` topic gets two
+messages per step instead of a burst of ten.
+
+How fast sim time advances:
+
+* ``rtf`` > 0: step k goes out at wall time k·period/rtf after t = 0 (at most that fast);
+* ``rtf`` = 0: as fast as the subscribers take the data;
+* in both, never faster than every reliable subscriber takes it (:mod:`vbi_ros.live.flow`): a
+  ``KEEP_LAST`` subscriber (any ``create_subscription(T, topic, cb, 10)``) is kept within 4
+  messages per topic of what its executor has confirmed through the node's parameter service,
+  and every writer waits for acknowledgements before its 1000-deep history could overflow.
+  ``flow_control: acks`` keeps only the latter (real time first; a slow ``KEEP_LAST``
+  subscriber may then lose data). Time held back by subscribers shows as ``stalled_s`` in
+  ``/diagnostics``.
+
+Start: sim time t = 0 waits (:mod:`vbi_ros.live.gate`) for ``wait_for_vehicles`` injections,
+``wait_for_subscribers`` matched subscriptions, and every node named in ``wait_for_nodes`` to be
+in the graph with matched subscriptions that have settled; each subscribed node must also have
+answered a discovery barrier, so its first message is not lost. A vehicle that joins later is
+held until the waited-for nodes that follow vehicles subscribe to its topics (at most 5 s).
+
+End: with ``duration`` the engine runs on until every stream is complete through it, and each
+stream ends with its last sample at or before ``duration``; then ``/clock`` = duration.
+
+Stamps are ``clock_epoch`` + sim time (ISO 8601; '' = the scenario's ``clock.epoch``); JSON
+ground truth keeps sim seconds. Vehicles arrive as JSON on the traffic inject topic.
 
 Parameters (validated; bad values are rejected with a clear reason):
   scenario (string, required) · sensors (string, catalogue YAML; default msgs_config) ·
   rtf (double >= 0, default 1.0) · duration (double >= 0 s of sim time; 0 = until stopped) ·
   noise (bool, true) · seed (int, 0) · scenario_vehicles (bool, true: start with the scenario's
-  vehicles) · wait_for_vehicles (int, 0: wait for that many injections before t = 0) ·
-  wait_for_subscribers (int, 0: wait until that many subscriptions are matched, summed over
-  the published topics) · wait_for_all_topics (int, 0: wait until every bridge topic has that
-  many subscribers, and hold each vehicle that joins later until its topics have them too, at
-  most 5 s; the launcher sets 1 when recording) · leave_distance (double, 10 m past the bridge) · publish_period
-  (double s; 0 = catalogue).
+  vehicles) · wait_for_vehicles (int, 0) · wait_for_subscribers (int, 0: matched subscriptions
+  summed over the published topics) · wait_for_nodes (string array: node names) ·
+  wait_for_settle (double, 0.5 s) · flow_control (string: subscribers | acks) ·
+  leave_distance (double, 10 m past the bridge) · publish_period (double s; 0 = catalogue) ·
+  clock_epoch (string).
 """
 
 from __future__ import annotations
@@ -25,12 +50,12 @@ import queue
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from enum import Enum
 from typing import Any
 
 import vbi_ros.nodes  # noqa: F401  (loopback DDS discovery by default)
 
-import rclpy
 from pydantic import TypeAdapter, ValidationError
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
@@ -39,34 +64,64 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
 from vbi_ros.bag.timesource import encode_clock
-from vbi_ros.errors import SolverError, VbiError
+from vbi_ros.errors import ParameterError, SolverError, VbiError
 from vbi_ros.launch.single_process import run_standalone
 from vbi_ros.live.event import LiveBatch, LiveEvent
+from vbi_ros.live.flow import AckWindows, ConsumerKind, ConsumerWindows
+from vbi_ros.live.gate import StartGate
 from vbi_ros.live.heap import release_free_heap
+from vbi_ros.live.release import Outgoing, ReleaseQueue
 from vbi_ros.nodes import messages
+from vbi_ros.nodes.consumers import ConsumerTracker
 from vbi_ros.nodes.qos import profile
+from vbi_ros.nodes.ros_support import declare_bool, declare_float, declare_int, declare_str, declare_str_list
 from vbi_ros.nodes.serialize import ImuEncoder, bridge_imu_encoder, encode_channels, vehicle_imu_encoder
-from vbi_ros.nodes.ros_support import declare_bool, declare_float, declare_int, declare_str
 from vbi_ros.scenario import build_config, load_scenario
 from vbi_ros.scenario.build import vehicle_entry
 from vbi_ros.scenario.load import format_validation_error
 from vbi_ros.scenario.vehicles import VehicleParameters
-from vbi_ros.sensors.catalogue import Catalogue, load_catalogue
+from vbi_ros.sensors.catalogue import Catalogue, Topic, load_catalogue
 from vbi_ros.sensors.stream import Samples
+from vbi_ros.simtime import format_epoch, parse_epoch, to_ns, to_ns_array
 
 NODE_NAME = "bridge_solver"
 IMU_TYPE = "sensor_msgs/msg/Imu"
 ACK_WINDOW = 400
 """Messages a publisher may have in flight (of its 1000-deep history) before waiting for acks."""
-MATCH_GRACE_S = 1.0
-"""Wall seconds between the subscriber counts being reached and t = 0 (see ``_tick``)."""
+CONSUMER_WINDOW = 4
+"""Unconfirmed messages per topic a probed (KEEP_LAST) subscriber may have: well below depth 10."""
 JOIN_WAIT_S = 5.0
-"""Wall seconds a joining vehicle waits for subscribers on its topics (``wait_for_all_topics``)."""
+"""Wall seconds a joining vehicle waits for the waited-for nodes to subscribe to its topics."""
 HEAP_TRIM_PERIOD_S = 60.0
 """Wall seconds between returns of freed heap memory to the OS (long streams)."""
 RETIRE_TIMEOUT_S = 10.0
 """Wall seconds a departed vehicle's publishers wait for acknowledgements before destruction."""
+WALL_BUDGET_S = 0.02
+"""Wall seconds one tick may spend publishing before it lets the executor run."""
+FINISH_WAIT_S = 5.0
+"""Wall seconds the node waits at the end for subscribers to take the last messages."""
 _VEHICLE_ADAPTER: TypeAdapter[Any] = TypeAdapter(VehicleParameters)
+
+
+class FlowControl(Enum):
+    """``flow_control`` parameter: what sim time waits for."""
+
+    SUBSCRIBERS = "subscribers"  #: every reliable subscriber's executor (probes) and acks
+    ACKS = "acks"                #: DDS acknowledgements only
+
+
+@dataclass(frozen=True)
+class _Join:
+    """Queue marker: a vehicle's first samples follow (its join gate applies)."""
+
+    name: str
+
+
+@dataclass(frozen=True)
+class _Leave:
+    """Queue marker: a vehicle's last samples went before (its publishers can retire)."""
+
+    name: str
 
 
 class BridgeSolver(Node):
@@ -76,7 +131,7 @@ class BridgeSolver(Node):
         super().__init__(name, **kwargs)
         scenario = declare_str(self, "scenario", "", "scenario YAML file")
         sensors = declare_str(self, "sensors", "", "topic/sensor catalogue YAML ('' = msgs_config)")
-        self.rtf = declare_float(self, "rtf", 1.0, "real-time factor (0 = as fast as possible)")
+        self.rtf = declare_float(self, "rtf", 1.0, "real-time factor (0 = as fast as the subscribers take)")
         self.duration = declare_float(self, "duration", 0.0, "sim seconds to run (0 = until stopped)")
         noise = declare_bool(self, "noise", True, "add sensor noise")
         seed = declare_int(self, "seed", 0, "master seed of the sensor noise")
@@ -84,98 +139,135 @@ class BridgeSolver(Node):
         self.wait_for_vehicles = declare_int(self, "wait_for_vehicles", 0, "injections to wait for before t = 0")
         self.wait_for_subscribers = declare_int(self, "wait_for_subscribers", 0,
                                                 "matched subscriptions (all topics) to wait for before t = 0")
-        self.wait_for_all_topics = declare_int(self, "wait_for_all_topics", 0,
-                                               "subscribers every published topic needs before t = 0 "
-                                               "(1 with a recorder attached)")
+        wait_for_nodes = declare_str_list(self, "wait_for_nodes", "nodes whose subscriptions t = 0 waits for")
+        settle = declare_float(self, "wait_for_settle", 0.5,
+                               "s a waited-for node's subscriptions must stay unchanged before t = 0")
+        flow = declare_str(self, "flow_control", FlowControl.SUBSCRIBERS.value,
+                           "subscribers (never faster than any subscriber takes) or acks")
         leave = declare_float(self, "leave_distance", 10.0, "m past the bridge at which vehicles leave")
-        period = declare_float(self, "publish_period", 0.0, "s of sim time per publication (0 = catalogue)")
+        period = declare_float(self, "publish_period", 0.0, "s of sim time per engine batch (0 = catalogue)")
+        epoch_text = declare_str(self, "clock_epoch", "", "date-time of t = 0 ('' = the scenario's clock.epoch)")
         self.add_on_set_parameters_callback(self._on_set_parameters)
         if not scenario:
             raise VbiError("parameter scenario: required (path of a scenario YAML file)")
+        try:
+            self.flow = FlowControl(flow.strip().lower())
+        except ValueError:
+            raise ParameterError(f"parameter flow_control = {flow!r}: one of subscribers, acks") from None
         loaded = load_scenario(scenario)
         config = build_config(loaded)
         if not scenario_vehicles:
             config = replace(config, vehicles=())
+        self.epoch_ns = parse_epoch(epoch_text or loaded.scenario.clock.epoch,
+                                    "clock_epoch" if epoch_text else "clock.epoch")
         self.catalogue: Catalogue = load_catalogue(sensors or None)
         self.event = LiveEvent(config, self.catalogue, seed=seed, noise=noise, leave_distance=leave)
         self.bridge_length = config.beam.length
         self.dt = config.options.dt
         self.period = period or self.catalogue.publish_period
         self.steps_per_batch = max(1, int(round(self.period / self.dt)))
+        self.queue: ReleaseQueue[Any] = ReleaseQueue(to_ns(self.catalogue.clock.period))
+        self.acks = AckWindows(ACK_WINDOW)
+        self.windows = ConsumerWindows(window=CONSUMER_WINDOW, max_in_flight=CONSUMER_WINDOW)
+        self.gate = StartGate(wait_for_nodes, settle)
         self._inbox: queue.Queue[str] = queue.Queue()
         self._rejected = 0
         self._last_error = ""
-        self._late = 0
-        self._since_ack = 0
-        self._started_wall: float | None = None
+        self._started = False
         self._finished = False
-        self._stopped_wall: float | None = None  # monotonic time the run ended
-        self._run_started_wall: float | None = None  # monotonic time of t = 0 (pacing restarts aside)
-        self._gate_since: dict[str, float] = {}  # vehicle -> monotonic time it started waiting
-        self._gave_up: set[str] = set()  # vehicles that waited JOIN_WAIT_S and joined anyway
-        self._ready_since = 0.0  # monotonic time the start conditions were first all met
-        self._next_marker = (0.0, 0.0)  # (sim s, monotonic s) before which no markers go out
+        self._step = 0  # next release step
+        self._end_step: int | None = None
+        self._origin = (0.0, 0)  # (monotonic wall s, release step) the rtf pacing counts from
+        self._run_started_wall: float | None = None
+        self._stopped_wall: float | None = None
+        self._held_since: float | None = None  # wall time a release step started waiting
+        self._stalled_s = 0.0
+        self._holds: dict[str, int] = {"join": 0, "acks": 0, "subscribers": 0}
+        self._join_since: dict[str, float] = {}
+        self._joined_late = 0
         self._sent = 0  # messages published on the stream topics (all but /diagnostics)
+        self._released_ns = 0  # sim time of the last /clock
+        self._warned: set[str] = set()
+        self._next_waiting_log = 0.0
+        self._waiting = "starting"
+        self._next_marker = 0.0
+        self._next_marker_wall = 0.0
+        self._planned: tuple[int, list[Outgoing[Any]], dict[str, int], list[str]] | None = None
         self.exit_status = 0
         self._make_publishers()
         for entry in config.vehicles:
             self._vehicle_publishers(entry.name)
-        # Most messages one publisher can get per batch (Imu: one per sample).
-        # Most messages one publisher gets per batch: one per sample for Imu topics, one
-        # message per batch for batched (JointTrajectory) topics.
-        imu_rates = [g.rate for g in (self.catalogue.bridge.accelerometers, self.catalogue.vehicles.imu)
-                     if g.type == IMU_TYPE]
-        self._max_per_batch = max(1, int(max(imu_rates, default=0.0) * self.steps_per_batch * self.dt) + 1)
+        self.tracker = ConsumerTracker(self, self._topic_publishers, self._on_probe_answer,
+                                       self.catalogue.clock.topic)
+        self._vehicle_epochs: dict[str, int] = {n: self.tracker.epoch for n in self._vehicle_pubs}
         cat = self.catalogue
         self.create_subscription(String, cat.traffic.inject.topic, self._on_inject,
                                  profile(cat.traffic.inject.qos))
+        self._run_info_pub.publish(messages.json_string(self._run_info(loaded.scenario.name)))
+        self._sent += 1
         self._diag_timer = self.create_timer(cat.diagnostics.period_wall, self._publish_diagnostics)
-        self._tick_timer = self.create_timer(0.005 if self.rtf > 0 else 0.0, self._tick)
+        tick = 0.001 if self.rtf <= 0 else min(0.005, max(0.001, cat.clock.period / self.rtf / 4))
+        self._tick_timer = self.create_timer(tick, self._tick)
+        self._graph_timer = self.create_timer(0.1, self._refresh_graph)
         # Freed batch arrays would otherwise keep the resident set creeping up over hours.
         self._heap_timer = self.create_timer(HEAP_TRIM_PERIOD_S, release_free_heap)
-        self._diag_last = (time.monotonic(), 0.0)
+        self._diag_last = (time.monotonic(), 0)
+        self._graph_refreshed = 0.0
         self.get_logger().info(  # type: ignore[no-untyped-call]
-            f"{loaded.scenario.name}: dt {self.dt:g} s, {self.steps_per_batch} steps per publication, "
-            f"rtf {self.rtf:g}, {len(config.vehicles)} scenario vehicles")
+            f"{loaded.scenario.name}: dt {self.dt:g} s, {self.steps_per_batch} steps per batch, /clock every "
+            f"{cat.clock.period:g} s, rtf {self.rtf:g}, {len(config.vehicles)} scenario vehicles, "
+            f"t = 0 at {format_epoch(self.epoch_ns)}")
 
     # ------------------------------------------------------------------ set-up
+    def _run_info(self, scenario_name: str) -> dict[str, object]:
+        cat = self.catalogue
+        return {"scenario": scenario_name, "clock_epoch": format_epoch(self.epoch_ns),
+                "clock_epoch_ns": self.epoch_ns, "dt": self.dt, "clock_period": cat.clock.period,
+                "publish_period": self.period, "bridge_length": self.bridge_length,
+                "stamps": "header stamps and /clock are clock_epoch + sim time; JSON times are sim seconds"}
+
     def _make_publishers(self) -> None:
         cat = self.catalogue
         br = cat.bridge
         self._clock_pub = self.create_publisher(messages.Clock, cat.clock.topic, profile(cat.clock.qos))
-        self._pubs: dict[str, Any] = {}
-        self._imu_encoders: dict[str, ImuEncoder] = {}
+        self._pubs: dict[str, Any] = {}  # topic -> publisher (bridge and ground truth)
+        self._group_topic: dict[str, str] = {}  # bridge group / sensor key -> topic
+        self._imu_encoders: dict[str, ImuEncoder] = {}  # topic -> encoder
         for group, spec in (("accelerometers", br.accelerometers), ("strain_gauges", br.strain_gauges),
                             ("displacements", br.displacements)):
             if not spec.sensors:
                 continue
             if spec.type == IMU_TYPE:
                 for s in spec.sensors:
-                    self._pubs[f"{group}/{s.id}"] = self.create_publisher(
-                        messages.Imu, spec.topic.format(id=s.id), profile(spec.qos))
-                    self._imu_encoders[f"{group}/{s.id}"] = bridge_imu_encoder(spec, s.id)
+                    topic = spec.topic.format(id=s.id)
+                    self._pubs[topic] = self.create_publisher(messages.Imu, topic, profile(spec.qos))
+                    self._group_topic[f"{group}/{s.id}"] = topic
+                    self._imu_encoders[topic] = bridge_imu_encoder(spec, s.id)
             else:
-                self._pubs[group] = self.create_publisher(
-                    messages.JointTrajectory, spec.topic.format(id=group), profile(spec.qos))
+                topic = spec.topic.format(id=group)
+                self._pubs[topic] = self.create_publisher(messages.JointTrajectory, topic, profile(spec.qos))
+                self._group_topic[group] = topic
         gt = cat.ground_truth
-        self._pubs["bridge_shape"] = self.create_publisher(messages.JointTrajectory, gt.bridge_shape.topic,
-                                                          profile(gt.bridge_shape.qos))
-        self._pubs["markers"] = self.create_publisher(messages.MarkerArray, gt.markers.topic, profile(gt.markers.qos))
-        self._pubs["vehicle_list"] = self.create_publisher(String, gt.vehicles_list.topic,
-                                                          profile(gt.vehicles_list.qos))
+        truth: tuple[tuple[str, Topic, Any], ...] = (
+            ("bridge_shape", gt.bridge_shape, messages.JointTrajectory),
+            ("markers", gt.markers, messages.MarkerArray), ("vehicle_list", gt.vehicles_list, String))
+        for key, topic_spec, kind in truth:
+            self._pubs[topic_spec.topic] = self.create_publisher(kind, topic_spec.topic, profile(topic_spec.qos))
+            self._group_topic[key] = topic_spec.topic
         ad = br.axle_detectors
         if ad.sensors:
-            self._pubs["axle_detectors"] = self.create_publisher(String, ad.topic, profile(ad.qos))
+            self._pubs[ad.topic] = self.create_publisher(String, ad.topic, profile(ad.qos))
+            self._group_topic["axle_detectors"] = ad.topic
+        self._run_info_pub = self.create_publisher(String, gt.run_info.topic, profile(gt.run_info.qos))
         self._diag_pub = self.create_publisher(messages.DiagnosticArray, cat.diagnostics.topic,
-                                           profile(cat.diagnostics.qos))
-        # Per vehicle name, created when the vehicle is queued (so subscribers, e.g. a
-        # recorder, can match them before it joins) and destroyed when it leaves.
+                                               profile(cat.diagnostics.qos))
+        # Per vehicle name, created when the vehicle is queued (so subscribers can match them
+        # before it joins) and destroyed after it has left and its last samples are acknowledged.
         self._vehicle_pubs: dict[str, dict[str, Any]] = {}
-        # Publishers of vehicles that left, with the wall deadline for their destruction:
-        # destroying a reliable writer before its readers have acknowledged its last samples
-        # would lose them, so they are destroyed once acknowledged (or at the deadline).
-        self._retiring: list[tuple[float, list[Any]]] = []
+        self._vehicle_topics: dict[str, dict[str, str]] = {}
+        self._retiring: list[tuple[float, list[tuple[str, Any]]]] = []
         self._vehicle_names: dict[int, str] = {}
+        self._by_topic: dict[str, Any] = {**self._pubs, cat.clock.topic: self._clock_pub}
 
     def _vehicle_publishers(self, name: str) -> None:
         if name in self._vehicle_pubs:
@@ -183,16 +275,27 @@ class BridgeSolver(Node):
         v = self.catalogue.vehicles
         gt = self.catalogue.ground_truth.vehicle_state
         imu_type = messages.Imu if v.imu.type == IMU_TYPE else messages.JointTrajectory
+        topics = {"imu": v.imu.topic.format(name=name),
+                  "axle_accelerometers": v.axle_accelerometers.topic.format(name=name),
+                  "vehicle_state": gt.topic.format(name=name)}
         if v.imu.type == IMU_TYPE:
-            self._imu_encoders[f"vehicle/{name}"] = vehicle_imu_encoder(v.imu, name)
-        self._vehicle_pubs[name] = {
-            "imu": self.create_publisher(imu_type, v.imu.topic.format(name=name), profile(v.imu.qos)),
-            "axle_accelerometers": self.create_publisher(
-                messages.JointTrajectory, v.axle_accelerometers.topic.format(name=name),
-                profile(v.axle_accelerometers.qos)),
-            "vehicle_state": self.create_publisher(messages.JointTrajectory, gt.topic.format(name=name),
-                                                   profile(gt.qos)),
+            self._imu_encoders[topics["imu"]] = vehicle_imu_encoder(v.imu, name)
+        pubs = self._vehicle_pubs[name] = {
+            "imu": self.create_publisher(imu_type, topics["imu"], profile(v.imu.qos)),
+            "axle_accelerometers": self.create_publisher(messages.JointTrajectory, topics["axle_accelerometers"],
+                                                         profile(v.axle_accelerometers.qos)),
+            "vehicle_state": self.create_publisher(messages.JointTrajectory, topics["vehicle_state"], profile(gt.qos)),
         }
+        self._vehicle_topics[name] = topics
+        for kind, pub in pubs.items():
+            self._by_topic[topics[kind]] = pub
+        tracker = getattr(self, "tracker", None)
+        if tracker is not None:
+            self._vehicle_epochs[name] = tracker.new_writers()
+
+    def _topic_publishers(self) -> dict[str, Any]:
+        """Every stream publisher by topic: bridge, ground truth, /clock and the vehicles'."""
+        return self._by_topic
 
     # ------------------------------------------------------------------ callbacks
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -206,8 +309,11 @@ class BridgeSolver(Node):
                 if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:
                     return SetParametersResult(successful=False,
                                                reason=f"duration = {value!r}: must be a number >= 0 s")
+                if self._started and 0 < value < self._released_ns * 1e-9:
+                    return SetParametersResult(successful=False,
+                                               reason=f"duration = {value!r}: sim time is already past it")
             elif p.name in ("scenario", "sensors", "seed", "noise", "scenario_vehicles", "publish_period",
-                            "leave_distance", "wait_for_vehicles") and self._started_wall is not None:
+                            "leave_distance", "wait_for_vehicles", "clock_epoch", "flow_control") and self._started:
                 return SetParametersResult(successful=False, reason=f"{p.name} cannot change while running")
         for p in params:
             if p.name == "rtf":
@@ -215,12 +321,11 @@ class BridgeSolver(Node):
                 self._restart_pacing()
             elif p.name == "duration":
                 self.duration = float(p.value)
+                self._end_step = None
         return SetParametersResult(successful=True)
 
     def _restart_pacing(self) -> None:
-        if self._started_wall is not None:
-            self._started_wall = time.monotonic()
-            self._pace_origin = self.event.t
+        self._origin = (time.monotonic(), self._step)
 
     def _on_inject(self, msg: String) -> None:
         self._inbox.put(msg.data)
@@ -252,262 +357,426 @@ class BridgeSolver(Node):
             except (VbiError, ValueError, TypeError) as exc:
                 self._reject(str(exc))
 
+    def _on_probe_answer(self, name: str) -> None:
+        self.windows.answered(name)
+        if self._started and not self._finished:
+            self._pump()
+
+    # ------------------------------------------------------------------ graph and gate
+    def _refresh_graph(self) -> None:
+        now = time.monotonic()
+        if self._started and now - self._graph_refreshed < 0.5:
+            self._expire_probes(now)
+            return
+        self._graph_refreshed = now
+        self.tracker.refresh(self.gate.waited)
+        self.tracker.forget_absent()
+        kinds = self.tracker.kinds()
+        for key in self.tracker.best_effort:
+            kinds.setdefault(key, ConsumerKind.BEST_EFFORT)
+        if self.flow is FlowControl.ACKS:
+            kinds = {k: ConsumerKind.ACKED for k in self.tracker.topics_by_node}
+        self.windows.update({**self.tracker.topics_by_node, **self.tracker.best_effort}, kinds)
+        for key, obs in self.tracker.observations.items():
+            self.gate.observe(key, obs, now)
+            if obs.present and obs.topics and obs.barrier_epoch < self.tracker.epoch \
+                    and self.tracker.in_flight(key) == 0:
+                self.tracker.probe(key, now)
+        for key in self.tracker.best_effort:
+            self._warn_once(f"best-effort:{key}", f"{key} subscribes best-effort: it is not waited for "
+                            "and loses what it cannot take in time (counted as unpaced_subscribers)")
+        self._expire_probes(now)
+
+    def _expire_probes(self, now: float) -> None:
+        lost, silent = self.tracker.expire(now)
+        for key in lost:
+            self.windows.timed_out(key)
+        for key in silent:
+            self.windows.release(key)
+            self._warn_once(f"silent:{key}", f"{key} answers no probe of its parameter service: no longer "
+                            "waited for; it may lose messages it cannot take in time")
+
+    def _warn_once(self, key: str, text: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            self.get_logger().warn(text)  # type: ignore[no-untyped-call]
+
+    def _stream_topics(self) -> list[str]:
+        """The published data topics (``/clock`` aside: every use_sim_time node reads it)."""
+        clock = self.catalogue.clock.topic
+        return [t for t in self._by_topic if t != clock]
+
+    def _ready_to_start(self) -> bool:
+        if self.event.pending < self.wait_for_vehicles:
+            self._waiting_log(f"waiting for vehicles: {self.event.pending} of {self.wait_for_vehicles} injected")
+            return False
+        if self.wait_for_subscribers:
+            every = [*self._by_topic.values(), self._diag_pub, self._run_info_pub]
+            count = sum(p.get_subscription_count() for p in every)
+            if count < self.wait_for_subscribers:
+                self._waiting_log(f"waiting for subscribers: {count} of {self.wait_for_subscribers} matched")
+                return False
+        now = time.monotonic()
+        observations = self.tracker.observations
+        # Nodes without a parameter service cannot answer a barrier: after a while they are
+        # started without one (warned), unless they were named in wait_for_nodes.
+        unprobeable = {k for k, kind in self.tracker.kinds().items() if kind is ConsumerKind.UNPROBEABLE}
+        considered = {k: o for k, o in observations.items() if k not in unprobeable or k in self.gate.waited}
+        blockers = self.gate.start_blockers(considered, self._stream_topics(), self.tracker.epoch, now)
+        if blockers:
+            self._waiting_log("waiting: " + "; ".join(blockers[:3]))
+            return False
+        return True
+
+    def _waiting_log(self, text: str) -> None:
+        now = time.monotonic()
+        self._last_error = ""
+        self._waiting = text
+        if now >= self._next_waiting_log:
+            if self._next_waiting_log:
+                self.get_logger().info(text)  # type: ignore[no-untyped-call]
+            self._next_waiting_log = now + 5.0
+
+    # ------------------------------------------------------------------ stepping
     def _tick(self) -> None:
         if self._retiring:
             self._destroy_retired()
         if self._finished:
             return
         self._drain_inbox()
-        if self._started_wall is None:
-            ready = (self.event.pending >= self.wait_for_vehicles
-                     and (not self.wait_for_subscribers
-                          or self._subscriber_count() >= self.wait_for_subscribers)
-                     and (not self.wait_for_all_topics
-                          or min(p.get_subscription_count() for p in self._all_stream_pubs())
-                          >= self.wait_for_all_topics))
-            if not ready:
-                self._ready_since = 0.0
-                return
-            if self.wait_for_subscribers or self.wait_for_all_topics:
-                # Discovery is not symmetric: a reader we count as matched may not have matched
-                # us yet and would drop what we send now (volatile QoS never resends it).
-                now = time.monotonic()
-                self._ready_since = self._ready_since or now
-                if now - self._ready_since < MATCH_GRACE_S:
-                    return
-            self._publish(self.event.start())
-            self._started_wall = self._run_started_wall = time.monotonic()
-            self._pace_origin = 0.0
-            self._publish_clock()
+        if not self._started:
+            if self._ready_to_start():
+                self._start()
             return
+        self._pump()
+
+    def _start(self) -> None:
+        self._enqueue(self.event.start())
+        self._started = True
+        self._run_started_wall = time.monotonic()
+        self._origin = (self._run_started_wall, 0)
+        self._graph_refreshed = 0.0
+        self.get_logger().info("t = 0: streaming")  # type: ignore[no-untyped-call]
+
+    def _pump(self) -> None:
+        """Release as many steps as the pacing and the subscribers allow (bounded wall time)."""
         try:
-            if self.rtf > 0:
-                target = self._pace_origin + (time.monotonic() - self._started_wall) * self.rtf
-                batches = 0
-                while self.event.t + 0.5 * self.dt < target and not self._finished:
-                    if not self._run_batch():
+            now = time.monotonic()
+            budget_end = now + WALL_BUDGET_S
+            while not self._finished and time.monotonic() < budget_end:
+                k = self._step
+                end = self._end()
+                if end is not None and k > end:
+                    self._end_run()
+                    break
+                if self.rtf > 0:
+                    wall0, step0 = self._origin
+                    due = wall0 + (k - step0) * self.queue.step_ns * 1e-9 / self.rtf
+                    if time.monotonic() < due:
                         break
-                    batches += 1
-                    if batches >= 50:  # stay responsive; fall behind visibly
-                        self._late += 1
-                        break
-            else:
-                # As fast as possible: several batches per tick keeps executor overhead low.
-                end = time.monotonic() + 0.02
-                while not self._finished and time.monotonic() < end:
-                    if not self._run_batch():
-                        break
-                    self._wait_for_acks()
+                self._fill(k)
+                if not self._release(k, end):
+                    break
+                self._step += 1
         except SolverError as exc:
-            self.get_logger().error(  # type: ignore[no-untyped-call]
-            f"solver stopped: {exc}")
+            self.get_logger().error(f"solver stopped: {exc}")  # type: ignore[no-untyped-call]
             self._last_error = str(exc)
             self.exit_status = 1
             self._end_run()
             self._publish_diagnostics()
 
-    def _run_batch(self) -> bool:
-        """Advance and publish one batch; False if it has to wait (see :meth:`_joiners_heard`)."""
-        n = self.steps_per_batch
-        if self.duration > 0:
-            remaining = int(round((self.duration - self.event.t) / self.dt))
-            if remaining <= 0:
-                self._end_run()
-                return False
-            n = min(n, remaining)
-        if self.wait_for_all_topics and not self._joiners_heard():
-            time.sleep(0.005)  # held for a subscriber's discovery: do not spin the core it needs
-            return False
-        batch = self.event.advance(n)
-        self._publish(batch)
-        self._publish_clock()
-        if self.duration > 0 and self.event.t >= self.duration - 0.5 * self.dt:
-            self._end_run()
-        return True
+    def _end(self) -> int | None:
+        """The last release step of the run (None: run until stopped)."""
+        if self.duration <= 0:
+            return None
+        if self._end_step is None:
+            self._end_step = self.queue.step_of(to_ns(self.duration))
+            self.event.stop_at(self.duration)
+        return self._end_step
 
-    def _joiners_heard(self) -> bool:
-        """With ``wait_for_all_topics``: whether every vehicle that joins in the next batch has
-        that many subscribers on each of its topics (a recorder discovers a vehicle's topics
-        some time after it is queued; streaming it before would lose its first samples). A
-        vehicle waits at most :data:`JOIN_WAIT_S` wall seconds, then joins anyway (counted late)."""
-        now = time.monotonic()
-        waiting = False
-        for name in self.event.queued_before(self.event.t):  # what advance() joins first
-            pubs = self._vehicle_pubs.get(name, {})
-            if all(p.get_subscription_count() >= self.wait_for_all_topics for p in pubs.values()):
-                continue
-            since = self._gate_since.setdefault(name, now)
-            if now - since < JOIN_WAIT_S:
-                waiting = True
-            elif name not in self._gave_up:
-                self._gave_up.add(name)
-                self._late += 1
-                self.get_logger().warn(  # type: ignore[no-untyped-call]
-                    f"vehicle {name} joins without subscribers on all its topics after {JOIN_WAIT_S:g} s")
-        if waiting:
-            return False
-        if self._gate_since:  # held: the wait is not lag, restart the pacing from here
-            self._gate_since.clear()
-            self._gave_up.clear()
-            self._restart_pacing()
-        return True
+    def _fill(self, step: int) -> None:
+        """Advance the engine until every stream is complete through ``step``'s time."""
+        target = min(self.queue.time_of(step) * 1e-9, self.duration) if self.duration > 0 else \
+            self.queue.time_of(step) * 1e-9
+        while self.event.complete_through < target - 1e-12:
+            n = self.steps_per_batch
+            if self.duration > 0:
+                n = min(n, max(1, self.event.steps_to_complete(self.duration)))
+            self._enqueue(self.event.advance(n))
 
-    def _end_run(self) -> None:
-        self._finished = True
-        if self._stopped_wall is None:
-            self._stopped_wall = time.monotonic()
-
-    def _all_stream_pubs(self) -> list[Any]:
-        """Every publisher: the bridge's, those of the vehicles queued or in the event, and
-        those of departed vehicles not yet destroyed."""
-        return [*self._pubs.values(), self._clock_pub, self._diag_pub,
-                *(p for pubs in self._vehicle_pubs.values() for p in pubs.values()),
-                *(p for _, pubs in self._retiring for p in pubs)]
-
-    def _subscriber_count(self) -> int:
-        return sum(p.get_subscription_count() for p in self._all_stream_pubs())
-
-    def _wait_for_acks(self) -> None:
-        """Back-pressure for ``rtf = 0``: before a reliable publisher's history (depth 1000)
-        could overflow, wait until its subscribers have acknowledged everything."""
-        self._since_ack += 1
-        if self._since_ack * self._max_per_batch < ACK_WINDOW:
-            return
-        self._since_ack = 0
-        for pub in self._all_stream_pubs():
-            if pub.get_subscription_count() > 0 and not pub.wait_for_all_acked(Duration(seconds=10.0)):
-                self._late += 1
-
-    # ------------------------------------------------------------------ publishing
-    def _publish(self, batch: LiveBatch) -> None:
+    def _enqueue(self, batch: LiveBatch) -> None:
+        """Encode a batch's messages and queue them at their release times."""
+        q, epoch = self.queue, self.epoch_ns
         for rec in batch.joined:
             self._vehicle_publishers(rec.name)
             self._vehicle_names[rec.vehicle_id] = rec.name
-            self._send(self._pubs["vehicle_list"], messages.json_string(rec.as_dict()))
+            join_ns = to_ns(rec.join_time)
+            q.push("", join_ns, _Join(rec.name))
+            q.push(self._group_topic["vehicle_list"], join_ns, messages.json_string(rec.as_dict()))
         cat = self.catalogue
         for samples in batch.bridge:
             if samples.t.size == 0:
                 continue
             if samples.group == "bridge_shape":
-                self._send(self._pubs["bridge_shape"], encode_channels("bridge", samples.channels, samples.t,
-                                                                   samples.values))
-                self._publish_markers(batch, samples)
+                self._queue_channels(self._group_topic["bridge_shape"], "bridge", samples)
+                self._queue_markers(batch, samples)
                 continue
             spec = getattr(cat.bridge, samples.group)
             if spec.type == IMU_TYPE:
+                ns = to_ns_array(samples.t)
                 for c, sid in enumerate(samples.channels):
-                    key = f"{samples.group}/{sid}"
-                    self._send_all(self._pubs[key], self._imu_encoders[key].encode(samples.t, samples.values[:, c]))
+                    topic = self._group_topic[f"{samples.group}/{sid}"]
+                    q.push_many(topic, ns, self._imu_encoders[topic].encode(samples.t, samples.values[:, c],
+                                                                           epoch_ns=epoch))
             else:
-                self._send(self._pubs[samples.group], encode_channels(samples.group, samples.channels,
-                                                                  samples.t, samples.values))
+                self._queue_channels(self._group_topic[samples.group], samples.group, samples)
         for vid, groups in batch.vehicles.items():
             name = self._vehicle_names.get(vid, "")
-            pubs = self._vehicle_pubs.get(name)
-            if pubs is None:
+            topics = self._vehicle_topics.get(name)
+            if topics is None:
                 continue
             for samples in groups:
                 if samples.t.size == 0:
                     continue
+                topic = topics[samples.group]
                 if samples.group == "imu" and cat.vehicles.imu.type == IMU_TYPE:
-                    encoder = self._imu_encoders[f"vehicle/{name}"]
-                    self._send_all(pubs["imu"], encoder.encode(samples.t, samples.values[:, 0], samples.values[:, 1]))
+                    q.push_many(topic, to_ns_array(samples.t),
+                                self._imu_encoders[topic].encode(samples.t, samples.values[:, 0],
+                                                                 samples.values[:, 1], epoch_ns=epoch))
                 else:
-                    self._send(pubs[samples.group], encode_channels(f"{name}/{samples.group}", samples.channels,
-                                                                samples.t, samples.values))
-        if "axle_detectors" in self._pubs:
+                    self._queue_channels(topic, f"{name}/{samples.group}", samples)
+        if "axle_detectors" in self._group_topic:
+            topic = self._group_topic["axle_detectors"]
             for event in batch.axle_events:  # one JSON String per wheel crossing
-                self._send(self._pubs["axle_detectors"], String(data=event.to_json()))
+                q.push(topic, to_ns(event.t), String(data=event.to_json()))
         for rec in batch.left:
             self._vehicle_names.pop(rec.vehicle_id, None)
-            self._imu_encoders.pop(f"vehicle/{rec.name}", None)
-            retired = list(self._vehicle_pubs.pop(rec.name, {}).values())
-            if retired:
-                self._retiring.append((time.monotonic() + RETIRE_TIMEOUT_S, retired))
+            q.push("", to_ns(float(batch.states.t[-1])), _Leave(rec.name))
 
-    def _destroy_retired(self) -> None:
-        """Destroy the publishers of departed vehicles whose samples are all acknowledged."""
-        keep = []
-        now = time.monotonic()
-        for deadline, pubs in self._retiring:
-            if now >= deadline or all(
-                    p.wait_for_all_acked(Duration(seconds=0)) for p in pubs):
-                for pub in pubs:
-                    self.destroy_publisher(pub)
-            else:
-                keep.append((deadline, pubs))
-        self._retiring = keep
+    def _queue_channels(self, topic: str, frame: str, samples: Samples) -> None:
+        self.queue.push(topic, to_ns(float(samples.t[-1])),
+                        encode_channels(frame, samples.channels, samples.t, samples.values, epoch_ns=self.epoch_ns))
 
-    def _send(self, publisher: Any, msg: Any) -> None:
-        publisher.publish(msg)
-        self._sent += 1
-
-    def _send_all(self, publisher: Any, raws: list[bytes]) -> None:
-        publish = publisher.publish
-        for raw in raws:
-            publish(raw)
-        self._sent += len(raws)
-
-    def _publish_clock(self) -> None:
-        self._send(self._clock_pub, encode_clock(messages.to_ns(self.event.t)))
-
-    def _publish_markers(self, batch: LiveBatch, shape: Samples) -> None:
-        """The scene at the batch's last shape sample, at the markers' sim rate and at most
-        ``max_wall_rate`` per wall second."""
+    def _queue_markers(self, batch: LiveBatch, shape: Samples) -> None:
+        """The scene at the batch's last shape sample, at the markers' sim rate."""
         spec = self.catalogue.ground_truth.markers
-        t, now = float(shape.t[-1]), time.monotonic()
-        next_sim, next_wall = self._next_marker
-        if t < next_sim - 1e-9 or now < next_wall:
+        t = float(shape.t[-1])
+        if t < self._next_marker - 1e-9:
             return
-        self._next_marker = (t + 1.0 / spec.rate,
-                             now + 1.0 / spec.max_wall_rate if spec.max_wall_rate > 0 else 0.0)
-        scale = spec.deflection_scale
+        self._next_marker = t + 1.0 / spec.rate
         vehicles = []
         for vid, vb in batch.states.vehicles.items():
             st = next((s for s in self.event.stepper.vehicles if s.vehicle_id == vid), None)
             if st is None:
                 continue
             vehicles.append((st.name, vb.wheel_x[-1], vb.wheel_profile[-1]))
-        self._send(self._pubs["markers"], messages.markers(float(shape.t[-1]), self.event.beam.node_x,
-                                                      shape.values[-1], scale, vehicles))
+        self.queue.push(self._group_topic["markers"], to_ns(t),
+                        messages.markers(t, self.event.beam.node_x, shape.values[-1], spec.deflection_scale,
+                                         vehicles, epoch_ns=self.epoch_ns))
 
+    # ------------------------------------------------------------------ release
+    def _plan(self, step: int) -> tuple[list[Outgoing[Any]], dict[str, int], list[str]]:
+        """A filled step's messages, their count per topic (``/clock`` included) and the
+        vehicles that join in it; computed once per step (a held step is retried often)."""
+        if self._planned is None or self._planned[0] != step:
+            items = self.queue.peek(step)
+            counts: dict[str, int] = {}
+            joins = []
+            for item in items:
+                if isinstance(item.payload, _Join):
+                    joins.append(item.payload.name)
+                elif item.topic:
+                    counts[item.topic] = counts.get(item.topic, 0) + 1
+            counts[self.catalogue.clock.topic] = 1
+            self._planned = (step, items, counts, joins)
+        return self._planned[1], self._planned[2], self._planned[3]
+
+    def _release(self, step: int, end: int | None) -> bool:
+        """Publish one release step (``/clock`` first) if nothing holds it; True if done."""
+        items, counts, joins = self._plan(step)
+        now = time.monotonic()
+        for name in joins:
+            if not self._join_ready(name, now):
+                return self._hold("join", now)
+        for topic in self.acks.would_overflow(counts):
+            pub = self._by_topic.get(topic)
+            if pub is None or pub.get_subscription_count() == 0 or pub.wait_for_all_acked(Duration(seconds=0.002)):
+                self.acks.acknowledged(topic)
+        if self.acks.would_overflow(counts):
+            return self._hold("acks", now)
+        blocking = self.windows.blocking(counts)
+        if blocking:
+            self.windows.held(blocking)
+            self._send_probes(now)
+            return self._hold("subscribers", now)
+        if self._held_since is not None:
+            self._stalled_s += now - self._held_since
+            self._held_since = None
+            self._restart_pacing()
+        self.queue.pop(step)
+        self._planned = None
+        sim_ns = self.queue.time_of(step)
+        if end is not None and step == end:
+            sim_ns = min(sim_ns, to_ns(self.duration))
+        self._released_ns = sim_ns
+        self._clock_pub.publish(encode_clock(self.epoch_ns + sim_ns))
+        sent = 1
+        pubs = self._by_topic
+        markers = self._group_topic["markers"]
+        for item in items:
+            payload = item.payload
+            if isinstance(payload, _Join):
+                self._join_since.pop(payload.name, None)
+                continue
+            if isinstance(payload, _Leave):
+                self._retire(payload.name)
+                continue
+            pub = pubs.get(item.topic)
+            if pub is None or (item.topic == markers and self._thin_marker(now)):
+                continue
+            pub.publish(payload)
+            sent += 1
+        self._sent += sent
+        self.acks.sent(counts)
+        self.windows.sent(counts)
+        self._send_probes(now)
+        return True
+
+    def _thin_marker(self, now: float) -> bool:
+        """Whether to skip a marker array (``max_wall_rate``: at most that many per wall s)."""
+        rate = self.catalogue.ground_truth.markers.max_wall_rate
+        if rate <= 0:
+            return False
+        if now < self._next_marker_wall:
+            return True
+        self._next_marker_wall = now + 1.0 / rate
+        return False
+
+    def _hold(self, why: str, now: float) -> bool:
+        if self._held_since is None:
+            self._held_since = now
+            self._holds[why] += 1
+        return False
+
+    def _send_probes(self, now: float) -> None:
+        for name, n in self.windows.probes_wanted().items():
+            for _ in range(n):
+                if not self.tracker.probe(name, now):
+                    break
+                self.windows.probe_sent(name)
+
+    def _join_ready(self, name: str, now: float) -> bool:
+        """Whether a joining vehicle's first samples may go out (see the gate)."""
+        since = self._join_since.setdefault(name, now)
+        if now - self._graph_refreshed > 0.1:
+            self._refresh_graph_now(now)
+        epoch = self._vehicle_epochs.get(name, 0)
+        for key, obs in self.tracker.observations.items():
+            if obs.present and obs.topics and obs.barrier_epoch < epoch and self.tracker.in_flight(key) == 0:
+                self.tracker.probe(key, now)
+        blockers = self.gate.join_blockers(name, self._vehicle_topics, self.tracker.observations, epoch)
+        if not blockers:
+            return True
+        if now - since >= JOIN_WAIT_S:
+            self._joined_late += 1
+            self.get_logger().warn(  # type: ignore[no-untyped-call]
+                f"vehicle {name} joins after waiting {JOIN_WAIT_S:g} s: {blockers[0]}")
+            return True
+        return False
+
+    def _refresh_graph_now(self, now: float) -> None:
+        self._graph_refreshed = 0.0
+        self._refresh_graph()
+
+    def _retire(self, name: str) -> None:
+        self._imu_encoders.pop(self._vehicle_topics.get(name, {}).get("imu", ""), None)
+        pubs = self._vehicle_pubs.pop(name, {})
+        topics = self._vehicle_topics.pop(name, {})
+        for t in topics.values():
+            self.acks.forget(t)
+            self._by_topic.pop(t, None)
+        if pubs:
+            self._retiring.append((time.monotonic() + RETIRE_TIMEOUT_S,
+                                   [(topics[k], p) for k, p in pubs.items()]))
+
+    def _destroy_retired(self) -> None:
+        """Destroy the publishers of departed vehicles whose samples are all acknowledged."""
+        keep = []
+        now = time.monotonic()
+        for deadline, pubs in self._retiring:
+            if now >= deadline or all(p.wait_for_all_acked(Duration(seconds=0)) for _, p in pubs):
+                for _, pub in pubs:
+                    self.destroy_publisher(pub)
+            else:
+                keep.append((deadline, pubs))
+        self._retiring = keep
+
+    def _end_run(self) -> None:
+        self._finished = True
+        if self._stopped_wall is None:
+            self._stopped_wall = time.monotonic()
+
+    # ------------------------------------------------------------------ diagnostics
     def _publish_diagnostics(self) -> None:
         now = time.monotonic()
-        last_wall, last_sim = self._diag_last
-        achieved = (self.event.t - last_sim) / (now - last_wall) if now > last_wall else 0.0
-        self._diag_last = (now, self.event.t)
-        # Wall seconds from t = 0 to now, or to the end of the run once it has ended.
+        last_wall, last_ns = self._diag_last
+        achieved = (self._released_ns - last_ns) * 1e-9 / (now - last_wall) if now > last_wall else 0.0
+        self._diag_last = (now, self._released_ns)
         running = 0.0 if self._run_started_wall is None else (self._stopped_wall or now) - self._run_started_wall
-        level = 2 if self.exit_status else (1 if self._rejected or self._late else 0)
-        message = self._last_error or ("running" if self._started_wall is not None else "waiting for vehicles")
-        self._diag_pub.publish(messages.diagnostics(self.event.t, NODE_NAME, level, message, {
-            "sim_time": f"{self.event.t:.6f}",
+        stalled = self._stalled_s + (now - self._held_since if self._held_since is not None else 0.0)
+        unpaced = sorted(k for k, c in self.windows.consumers.items()
+                         if c.kind in (ConsumerKind.BEST_EFFORT, ConsumerKind.UNPROBEABLE))
+        level = 2 if self.exit_status else (1 if self._rejected or self._joined_late or unpaced else 0)
+        message = self._last_error or ("running" if self._started else self._waiting)
+        slowest = max(self.windows.consumers.values(), key=lambda c: c.waited, default=None)
+        t = self._released_ns * 1e-9
+        self._diag_pub.publish(messages.diagnostics(t, NODE_NAME, level, message, {
+            "sim_time": f"{t:.6f}",
+            "engine_time": f"{self.event.t:.6f}",
             "rtf_target": self.rtf,
             "rtf_achieved": f"{achieved:.3f}",
             "wall_time_running": f"{running:.6f}",
+            "stalled_s": f"{stalled:.3f}",
+            "held_for_subscribers": self._holds["subscribers"],
+            "held_for_acks": self._holds["acks"],
+            "held_for_joins": self._holds["join"],
             "steps": self.event.stepper.step_index,
             "vehicles_in_event": self.event.vehicles_in_event,
             "vehicles_on_bridge": self.event.vehicles_on_bridge(),
             "vehicles_pending": self.event.pending,
-            "late_ticks": self._late,
+            "vehicles_joined_late": self._joined_late,
             "rejected_injections": self._rejected,
-            "dropped_samples": 0,
             "messages_published": self._sent,
-        }))
+            "messages_queued": len(self.queue),
+            "subscriber_nodes": len(self.windows.consumers),
+            "slowest_subscriber": slowest.name if slowest is not None and slowest.waited else "",
+            "unpaced_subscribers": ",".join(unpaced),
+            "probes_sent": self.tracker.probes_sent,
+            "probes_lost": self.tracker.probes_lost,
+            "clock_epoch": format_epoch(self.epoch_ns),
+        }, epoch_ns=self.epoch_ns))
 
     @property
     def finished(self) -> bool:
         return self._finished
 
     def finish(self) -> int:
-        """Publish the final diagnostics and wait (up to 5 s) until every matched subscriber
-        has acknowledged what was published, so nothing is lost when the process exits."""
+        """Publish the final diagnostics and wait (up to :data:`FINISH_WAIT_S`) until every
+        subscriber has acknowledged — and every probed one has taken — what was published."""
         self._publish_diagnostics()
-        # Discovery is not symmetric: a reader we count as matched may not have matched us
-        # yet, and would then ignore our data. Give such late matches a moment first.
-        time.sleep(MATCH_GRACE_S)
-        deadline = time.monotonic() + 5.0
-        for pub in self._all_stream_pubs():
+        deadline = time.monotonic() + FINISH_WAIT_S
+        executor = self.executor
+        while time.monotonic() < deadline:
+            waiting = [c for c in self.windows.consumers.values()
+                       if c.kind is ConsumerKind.PROBED and c.unconfirmed > 0]
+            if not waiting:
+                break
+            self._send_probes(time.monotonic())
+            if executor is None:
+                break
+            executor.spin_once(timeout_sec=0.01)
+            self._expire_probes(time.monotonic())
+        for pub in self._topic_publishers().values():
             left = deadline - time.monotonic()
             if left > 0 and pub.get_subscription_count() > 0:
                 pub.wait_for_all_acked(Duration(seconds=left))

@@ -37,8 +37,9 @@ def to_ns(t: float) -> int:
     return int(round(t * 1e9))
 
 
-def stamp(t: float) -> Time:
-    ns = to_ns(t)
+def stamp(t: float, epoch_ns: int = 0) -> Time:
+    """``builtin_interfaces/Time`` of sim time ``t`` [s] after the clock epoch [ns]."""
+    ns = to_ns(t) + int(epoch_ns)
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
@@ -75,18 +76,19 @@ def json_string(payload: dict[str, object]) -> String:
     return String(data=json.dumps(payload, sort_keys=True))
 
 
-def diagnostics(t_wall_stamp: float, name: str, level: int, message: str,
-                values: dict[str, object]) -> DiagnosticArray:
+def diagnostics(t: float, name: str, level: int, message: str,
+                values: dict[str, object], epoch_ns: int = 0) -> DiagnosticArray:
+    """A one-status ``DiagnosticArray`` stamped at sim time ``t`` [s] (after the epoch)."""
     status = DiagnosticStatus(level=bytes([level]), name=name, message=message, hardware_id="vbi_ros",
                               values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
-    return DiagnosticArray(header=Header(stamp=stamp(t_wall_stamp)), status=[status])
+    return DiagnosticArray(header=Header(stamp=stamp(t, epoch_ns)), status=[status])
 
 
 def markers(t: float, x: FloatArray, w: FloatArray, scale: float,
-            vehicles: Sequence[tuple[str, FloatArray, FloatArray]]) -> MarkerArray:
+            vehicles: Sequence[tuple[str, FloatArray, FloatArray]], epoch_ns: int = 0) -> MarkerArray:
     """The deflected bridge (line strip, z = scale·w) and each vehicle's wheels (spheres at
     x, z = scale·surface) with a box over them, for Foxglove's 3D panel (frame ``bridge``)."""
-    header = Header(stamp=stamp(t), frame_id="bridge")
+    header = Header(stamp=stamp(t, epoch_ns), frame_id="bridge")
     out = [Marker(header=header, ns="bridge", id=0, type=Marker.LINE_STRIP, action=Marker.ADD,
                   points=[Point(x=float(a), y=0.0, z=float(scale * b)) for a, b in zip(x, w)],
                   color=ColorRGBA(r=0.2, g=0.4, b=0.9, a=1.0))]

@@ -52,10 +52,16 @@ from vbi_ros.nodes.ros_support import (
     to_rclpy_qos,
 )
 from vbi_ros.bag.timesource import CLOCK_TOPIC
+from vbi_ros.nodes.consumers import ThreadedPacer
 from vbi_ros.bag.topics import TopicFilter
 from vbi_ros.errors import VbiError
 
 NODE_NAME = "player"
+AUTO_DELAY_S = 0.5
+"""Default ``delay``: wall s to discover the subscribers already running ..."""
+AUTO_DISCOVER_S = 3.5
+"""... and, while none has been found (and ``delay`` > 0), up to this long: a running
+participant may only announce itself every 3 s (Fast DDS's period)."""
 
 
 class ClockMode(Enum):
@@ -91,6 +97,9 @@ class PlayerConfig:
     progress: ProgressMode
     keyboard: bool
     wait_acked_s: float
+    wait_for: tuple[str, ...] = ()
+    wait_for_settle_s: float = 0.5
+    paced: bool = True
 
 
 def _enum(cls: type[ClockMode] | type[ProgressMode], name: str, value: str) -> Any:
@@ -123,14 +132,27 @@ def load_config(node: Node) -> PlayerConfig:
                     declare_choice(node, "clock", "auto", "synthesise /clock: auto, on, off")),
         clock_rate_hz=declare_float(node, "clock_rate", 100.0, "/clock rate, Hz",
                                     strictly_positive=True),
-        delay_s=declare_float(node, "delay", 0.5, "wait this long (wall s) before playing"),
+        delay_s=declare_float(node, "delay", -1.0, "wall s to discover running subscribers before "
+                              "playing (each is then confirmed by a barrier); < 0: auto", minimum=-1.0),
         start_paused=declare_bool(node, "start_paused", False, "start paused"),
         progress=_enum(ProgressMode, "progress",
                        declare_choice(node, "progress", "auto", "progress line: auto, on, off")),
         keyboard=declare_bool(node, "keyboard", True, "space pauses, q quits (on a terminal)"),
         wait_acked_s=declare_float(node, "wait_acked", 1.0,
                                    "at the end, wait up to this long for reliable delivery"),
+        wait_for=tuple(declare_str_list(node, "wait_for", "nodes whose subscriptions playback waits for")),
+        wait_for_settle_s=declare_float(node, "wait_for_settle", 0.5,
+                                        "s a waited-for node's subscriptions must stay unchanged"),
+        paced=_flow(declare_str(node, "flow_control", "subscribers",
+                                "subscribers (never faster than any subscriber takes) or acks")),
     )
+
+
+def _flow(value: str) -> bool:
+    text = value.strip().lower()
+    if text not in ("subscribers", "acks"):
+        raise BagError(f"parameter flow_control = {value!r}: one of subscribers, acks")
+    return text == "subscribers"
 
 
 class Player:
@@ -180,6 +202,16 @@ class Player:
                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),  # type: ignore[no-untyped-call]
             )
         node.create_subscription(Bool, "~/pause", self._on_pause, 10)
+        # Start gate and flow control: playback starts once the subscribers (those already
+        # running, found within ``delay``, and the ``wait_for`` nodes) have matched every
+        # topic, and never publishes faster than a KEEP_LAST subscriber takes.
+        topics = dict(self._publishers)
+        if self._clock_pub is not None:
+            topics[CLOCK_TOPIC] = self._clock_pub
+        delay = AUTO_DELAY_S if config.delay_s < 0 else config.delay_s
+        self.pacer = ThreadedPacer(node, topics, config.wait_for, config.wait_for_settle_s,
+                                   delay_s=delay, paced=config.paced, clock_topic=CLOCK_TOPIC,
+                                   discover_s=AUTO_DISCOVER_S if delay > 0 else 0.0)
         self.start_ns = reader.start_ns
         self.end_ns = reader.end_ns
         self.base_ns = self.start_ns + int(round(config.start_offset_s * 1e9))
@@ -296,8 +328,19 @@ class Player:
         self._next_clock = 0.0
         self._next_progress = 0.0
         first = True
+        next_log = time.monotonic() + 5.0
+
+        def stopped() -> bool:
+            nonlocal next_log
+            if time.monotonic() >= next_log:
+                next_log = time.monotonic() + 5.0
+                self.log.info(f"waiting before playback: {self.pacer.waiting}")
+            return self.stop.is_set()
+
+        if not self.pacer.wait_ready(stopped):
+            return
         while not self.stop.is_set():
-            wall0 = time.monotonic() + (self.config.delay_s if first else 0.0)
+            wall0 = time.monotonic()
             self.clock.reset(self.base_ns, wall0)
             if first and self.synth_clock:
                 self._publish_clock(self.base_ns)
@@ -305,6 +348,9 @@ class Player:
             for message in self.reader.messages(wanted, self.base_ns, self._warn):
                 if not self._wait_until(message.log_time_ns):
                     break
+                if self.pacer.admit(message.topic, self.stop.is_set) and not self.clock.paused:
+                    # Held for a subscriber: resume the bag's timing from here.
+                    self.clock.reset(message.log_time_ns, time.monotonic())
                 self._publishers[message.topic].publish(message.data)
                 self.published += 1
             if not self.config.loop or self.stop.is_set():

@@ -27,7 +27,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import vbi_ros.nodes  # noqa: F401 - localhost discovery before rclpy
@@ -36,15 +36,18 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from vbi_ros.bag.buffer import BoundedBuffer
 from vbi_ros.bag.errors import BagError, TypeDefinitionError
 from vbi_ros.bag.msgdef import load_definition
-from vbi_ros.bag.qos import adapt_request_to_offers
+from vbi_ros.bag.qos import History, Reliability, adapt_request_to_offers
 from vbi_ros.nodes.ros_support import (
     StopSignal,
+    declare_consumer,
+    system_clock,
+    wall_timer,
     declare_bool,
     declare_float,
     declare_int,
@@ -59,6 +62,8 @@ from vbi_ros.bag.timesource import CLOCK_TOPIC, SimTimeline, TimeSource, decode_
 from vbi_ros.bag.topics import TopicFilter
 from vbi_ros.bag.writer import MiB, BagWriter, Compression, Provenance, TopicSpec, WriterOptions
 from vbi_ros.errors import VbiError
+from vbi_ros.simtime import format_epoch, parse_epoch
+from vbi_ros.nodes.simclock import poll_sim_time
 from vbi_ros.nodes.polling import PolledGroup, take_all
 
 NODE_NAME = "recorder"
@@ -91,6 +96,7 @@ class RecorderConfig:
     flush_period_s: float
     queue_depth: int
     poll_period_s: float
+    clock_epoch_ns: int | None = None
 
 
 def default_bag_name() -> str:
@@ -141,6 +147,8 @@ def load_config(node: Node) -> RecorderConfig:
     depth = declare_int(node, "queue_depth", 1000, "subscription history depth", 1)
     poll_period = declare_float(node, "poll_period", 0.01,
                                 "take all queued messages this often, s (0: a callback per arrival)")
+    epoch = declare_str(node, "clock_epoch", "", "date-time of sim time t = 0, stored in the bag")
+    epoch_ns = parse_epoch(epoch, "parameter clock_epoch") if epoch else None
     if not 0.0 <= poll_period <= 0.1:
         raise BagError(f"parameter poll_period = {poll_period!r}: must be between 0 and 0.1 s")
     options = WriterOptions(
@@ -169,6 +177,7 @@ def load_config(node: Node) -> RecorderConfig:
         flush_period_s=flush,
         queue_depth=depth,
         poll_period_s=poll_period,
+        clock_epoch_ns=epoch_ns,
     )
 
 
@@ -189,6 +198,10 @@ class Recorder:
             except (OSError, UnicodeDecodeError) as exc:
                 raise BagError(f"scenario {config.scenario}: cannot read: {exc}") from exc
         self._scenario_text = scenario_text
+        # The sim clock's epoch (from the launcher), so readers can turn stamps into sim time.
+        self._epoch_extra = ({"clock_epoch": format_epoch(config.clock_epoch_ns),
+                              "clock_epoch_ns": str(config.clock_epoch_ns)}
+                             if config.clock_epoch_ns is not None else {})
         self.writer = BagWriter(config.output, config.writer)  # raises before anything starts
         self.buffer: BoundedBuffer[_Item] = BoundedBuffer(config.buffer_messages, config.buffer_bytes)
         self._topic_ids: dict[str, int] = {}
@@ -220,6 +233,9 @@ class Recorder:
         if self._mode is not None:
             self._set_provenance(self._mode, "time_source parameter")
         self._polled_group = PolledGroup()
+        poll_sim_time(node)
+        f = config.topics
+        declare_consumer(node, takes_all=f.selects_all and not f.exclude_names and not f.exclude_regex)
         # The timeline's own /clock feed, from the start: reliable (bridge_solver, sim tools),
         # plus a best-effort one if discovery finds a best-effort-only publisher. Ticks must
         # not be lost: a message published in a missing tick's period would get an earlier
@@ -227,15 +243,15 @@ class Recorder:
         self._clock_feeds: dict[ReliabilityPolicy, object] = {}
         self._add_clock_feed(ReliabilityPolicy.RELIABLE)
         if config.poll_period_s > 0:
-            node.create_timer(config.poll_period_s, self._poll)
+            wall_timer(node, config.poll_period_s, self._poll)
         self._diag_pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._thread = threading.Thread(target=self._writer_loop, name="bag-writer", daemon=True)
         self._thread.start()
-        node.create_timer(config.discovery_period_s, self._discover)
-        node.create_timer(0.1, self._check_clock_wait)
-        node.create_timer(0.05, self._settle_awaiting)
+        wall_timer(node, config.discovery_period_s, self._discover)
+        wall_timer(node, 0.1, self._check_clock_wait)
+        wall_timer(node, 0.05, self._settle_awaiting)
         if config.diagnostics_period_s > 0:
-            node.create_timer(config.diagnostics_period_s, self._publish_diagnostics)
+            wall_timer(node, config.diagnostics_period_s, self._publish_diagnostics)
         self._last_diag = (time.monotonic(), 0)
         self._discover()
         self.log.info(f"recording to {config.output} ({config.writer.compression.value} chunks)")
@@ -248,7 +264,7 @@ class Recorder:
                 time_source=mode.value,
                 scenario_name=name,
                 scenario_text=self._scenario_text,
-                extra={"time_source_reason": why},
+                extra={"time_source_reason": why, **self._epoch_extra},
             )
         )
 
@@ -389,7 +405,9 @@ class Recorder:
         feed = self.node.create_subscription(
             # rclpy passes the message info to two-argument callbacks; its stubs don't say so.
             Clock, CLOCK_TOPIC, callback,  # type: ignore[arg-type]
-            QoSProfile(depth=1000, reliability=reliability),  # type: ignore[no-untyped-call]
+            QoSProfile(depth=1000, reliability=reliability,  # type: ignore[no-untyped-call]
+                       history=HistoryPolicy.KEEP_ALL if reliability == ReliabilityPolicy.RELIABLE
+                       else HistoryPolicy.KEEP_LAST),
             raw=True, callback_group=self._group(),
         )
         holder.append(feed)
@@ -436,6 +454,10 @@ class Recorder:
             self._received.append(0)
             self.buffer.put_control(spec)
         request = adapt_request_to_offers(offered, self.config.queue_depth)
+        if request.reliability == Reliability.RELIABLE:
+            # KEEP_ALL: a full history refuses (and does not acknowledge) rather than replacing
+            # what is not yet taken, so the publishers' acknowledgement flow control is exact.
+            request = replace(request, history=History.KEEP_ALL)
         holder: list[object] = []
         callback, batch = self._make_callback(tid, holder, clock=name == CLOCK_TOPIC)
         sub = self.node.create_subscription(msg_class, name, callback,  # type: ignore[arg-type]
@@ -450,7 +472,7 @@ class Recorder:
     ) -> tuple[Callable[[bytes, _Info], None], Callable[[list[tuple[bytes, _Info]]], None]]:
         buffer = self.buffer
         received = self._received
-        node_clock = self.node.get_clock()
+        node_clock = system_clock()  # the log time of a recording without /clock
 
         def on_batch(items: list[tuple[bytes, _Info]]) -> None:
             received[tid] += len(items)

@@ -59,7 +59,8 @@ from visualization_msgs.msg import MarkerArray
 from vbi_ros.errors import ParameterError, VbiError
 from vbi_ros.launch.single_process import run_standalone
 from vbi_ros.nodes.qos import profile
-from vbi_ros.nodes.ros_support import declare_float, declare_int, declare_str
+from vbi_ros.nodes.simclock import poll_sim_time
+from vbi_ros.nodes.ros_support import declare_clock_epoch, declare_float, declare_int, declare_str
 from vbi_ros.sensors.catalogue import load_catalogue
 from vbi_ros.viz import rerun_log, ros_decode, scene
 from vbi_ros.viz.blueprint import build_blueprint
@@ -117,6 +118,7 @@ class RerunBridge(Node):
 
     def __init__(self, name: str = NODE_NAME, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
+        poll_sim_time(self)
         self._log: Any = self.get_logger()  # type: ignore[no-untyped-call]
         self.mode = declare_str(self, "mode", "spawn", "spawn | serve | file")
         output = declare_str(self, "output", "", ".rrd file (file mode; fallback of spawn)")
@@ -126,6 +128,7 @@ class RerunBridge(Node):
         self.grpc_port = declare_int(self, "grpc_port", 9876, "gRPC port of the viewer / proxy", minimum=1)
         self.web_port = declare_int(self, "web_port", 9090, "web viewer port (serve mode)", minimum=0)
         self.memory_limit = declare_str(self, "server_memory_limit", "1GiB", "gRPC server memory limit")
+        self.epoch_ns = declare_clock_epoch(self)
         if self.mode not in MODES:
             raise ParameterError(f"parameter mode = {self.mode!r}: one of {', '.join(MODES)}")
         if output and not output.lower().endswith(".rrd"):
@@ -260,7 +263,7 @@ class RerunBridge(Node):
             t_ns, az, _ = ros_decode.imu_sample(msg)
             self._messages += 1
             self._style(path, name, group)
-            rerun_log.log_sample(self.rec, path, t_ns * 1e-9, az)
+            rerun_log.log_sample(self.rec, path, (t_ns - self.epoch_ns) * 1e-9, az)
 
         return callback
 
@@ -272,7 +275,7 @@ class RerunBridge(Node):
             if t_ns.size == 0:
                 return
             self._messages += 1
-            t = ros_decode.ns_to_s(t_ns)
+            t = ros_decode.ns_to_s(t_ns, self.epoch_ns)
             for j, cid in enumerate(names):
                 self._series(f"sensors/{group}/{cid}", f"{cid} [{unit}]", group, t, values[:, j])
 
@@ -314,7 +317,7 @@ class RerunBridge(Node):
             return
         self._messages += 1
         assert self._beam is not None
-        beam = BeamResponse(t=ros_decode.ns_to_s(t_ns), x=self._beam.x, length=self._beam.length,
+        beam = BeamResponse(t=ros_decode.ns_to_s(t_ns, self.epoch_ns), x=self._beam.x, length=self._beam.length,
                             supports_x=self._beam.supports_x, disp=disp)
         rerun_log.log_beam_frames(self.rec, beam, self._sensors, self.scale, np.arange(t_ns.size),
                                   with_static=not self._shape_styled)
@@ -377,7 +380,7 @@ class RerunBridge(Node):
             return
         self._messages += 1
         col = {n: i for i, n in enumerate(names)}
-        t = ros_decode.ns_to_s(t_ns)
+        t = ros_decode.ns_to_s(t_ns, self.epoch_ns)
         n_w = v.info.n_wheels
         forces = [f"contact_force_{k + 1}" for k in range(n_w)]
         for k, c in enumerate(forces):
@@ -411,7 +414,7 @@ class RerunBridge(Node):
     def _on_vehicle_imu(self, v: _Vehicle, msg: Imu) -> None:
         t_ns, az, q = ros_decode.imu_sample(msg)
         self._messages += 1
-        t = t_ns * 1e-9
+        t = (t_ns - self.epoch_ns) * 1e-9
         rerun_log.log_sample(self.rec, self._vstyle(v, "imu/accel_z", f"{v.info.name} IMU a_z [m/s², incl. g]"),
                              t, az)
         rerun_log.log_sample(self.rec, self._vstyle(v, "imu/pitch_rate", f"{v.info.name} IMU pitch rate [rad/s]"),
@@ -422,7 +425,7 @@ class RerunBridge(Node):
         if t_ns.size == 0:
             return
         self._messages += 1
-        t = ros_decode.ns_to_s(t_ns)
+        t = ros_decode.ns_to_s(t_ns, self.epoch_ns)
         for j, cid in enumerate(names):
             self._vseries(v, f"axle_acceleration/{cid}", f"{v.info.name} {cid} [m/s², incl. g]", t, values[:, j])
 

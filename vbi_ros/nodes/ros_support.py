@@ -22,6 +22,8 @@ import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
@@ -181,6 +183,41 @@ def declare_str_list(node: Node, name: str, description: str) -> list[str]:
     except ParameterUninitializedException:
         return []
     return [str(v) for v in (value or [])]
+
+
+def wall_timer(node: Node, period_s: float, callback: Any) -> Any:
+    """A timer on the steady (wall) clock. A node with ``use_sim_time`` would otherwise run its
+    timers on sim time, which stands still before the first ``/clock`` (and while paused)."""
+    return node.create_timer(period_s, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
+def system_clock() -> Clock:
+    """The host's wall clock (system time), whatever ``use_sim_time`` says."""
+    return Clock(clock_type=ClockType.SYSTEM_TIME)
+
+
+def declare_clock_epoch(node: Node, scenario_epoch: str | None = None) -> int:
+    """Declare ``clock_epoch`` (ISO 8601; '' = ``scenario_epoch`` or the default) and return it
+    in ns: stamps are epoch + sim time (:mod:`vbi_ros.simtime`)."""
+    from vbi_ros.simtime import DEFAULT_EPOCH, parse_epoch
+
+    text = declare_str(node, "clock_epoch", "", "date-time of sim time t = 0 ('' = the scenario's)")
+    if text:
+        return parse_epoch(text, "parameter clock_epoch")
+    return parse_epoch(scenario_epoch or DEFAULT_EPOCH, "clock.epoch")
+
+
+def declare_consumer(node: Node, acks: bool = True, takes_all: bool = False) -> None:
+    """Declare how the vbi_ros publishers should pace this node (read-only parameters, read
+    through its parameter service; see :mod:`vbi_ros.live.flow`): ``vbi_ros.flow_control:
+    acks`` when its reliable subscriptions are KEEP_ALL (acknowledgements are then exact), and
+    ``vbi_ros.subscribes: all`` when it subscribes to every topic (a start waits for all)."""
+    from vbi_ros.live.flow import FLOW_CONTROL_PARAMETER, SUBSCRIBES_PARAMETER
+
+    read_only = ParameterDescriptor(read_only=True, type=ParameterType.PARAMETER_STRING,
+                                    description="how vbi_ros publishers pace this node")
+    node.declare_parameter(FLOW_CONTROL_PARAMETER, "acks" if acks else "probes", read_only)
+    node.declare_parameter(SUBSCRIBES_PARAMETER, "all" if takes_all else "some", read_only)
 
 
 # -- QoS ------------------------------------------------------------------------------------

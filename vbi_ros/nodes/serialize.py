@@ -94,9 +94,10 @@ class ImuEncoder:
                                 "offsets": offsets, "itemsize": self.size})
 
     def encode(self, t: FloatArray, accel_z: FloatArray,
-               pitch_rate: FloatArray | None = None) -> list[bytes]:
-        """One serialised message per sample (see the class docstring)."""
-        ns = to_ns(t)
+               pitch_rate: FloatArray | None = None, epoch_ns: int = 0) -> list[bytes]:
+        """One serialised message per sample (see the class docstring); stamps are
+        ``epoch_ns`` + the sample times."""
+        ns = to_ns(t) + np.int64(epoch_ns)
         m = ns.size
         if m == 0:
             return []
@@ -127,10 +128,12 @@ def vehicle_imu_encoder(spec: VehicleImu, vehicle: str) -> ImuEncoder:
                       spec.gyro_noise_density**2 * spec.rate)
 
 
-def encode_channels(frame_id: str, names: Sequence[str], t: FloatArray, values: FloatArray) -> bytes:
+def encode_channels(frame_id: str, names: Sequence[str], t: FloatArray, values: FloatArray,
+                    epoch_ns: int = 0) -> bytes:
     """Samples ``values`` (m, channels) at times ``t`` (m,) [s] as one serialised
-    ``trajectory_msgs/JointTrajectory`` (layout in the module docstring); m >= 1."""
-    ns = to_ns(t)
+    ``trajectory_msgs/JointTrajectory`` (layout in the module docstring); m >= 1. The header
+    stamp is ``epoch_ns`` + the first sample time."""
+    ns = to_ns(t) + np.int64(epoch_ns)
     m = ns.size
     c = len(names)
     values = np.asarray(values, dtype=np.float64).reshape(m, c)

@@ -32,7 +32,8 @@ from vbi_ros.errors import ScenarioError, VbiError
 from vbi_ros.launch.single_process import run_standalone
 from vbi_ros.nodes.polling import PolledGroup, take_all
 from vbi_ros.nodes.qos import profile
-from vbi_ros.nodes.ros_support import declare_float, declare_int, declare_str
+from vbi_ros.nodes.simclock import poll_sim_time
+from vbi_ros.nodes.ros_support import declare_clock_epoch, declare_float, declare_int, declare_str, wall_timer
 from vbi_ros.scenario import load_scenario
 from vbi_ros.sensors.catalogue import load_catalogue
 from vbi_ros.traffic.catalogue import load_catalogue as load_vehicles
@@ -47,6 +48,7 @@ class Traffic(Node):
 
     def __init__(self, name: str = NODE_NAME, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
+        poll_sim_time(self)
         scenario = declare_str(self, "scenario", "", "scenario YAML file (bridge length, schedule)")
         self.mode = declare_str(self, "mode", "schedule", "schedule | random")
         d = RandomTrafficParameters()
@@ -66,6 +68,7 @@ class Traffic(Node):
         if not scenario:
             raise VbiError("parameter scenario: required (path of a scenario YAML file)")
         loaded = load_scenario(scenario)
+        self.epoch_ns = declare_clock_epoch(self, loaded.scenario.clock.epoch)
         topics = load_catalogue(sensors or None).traffic
         self._inject = self.create_publisher(String, topics.inject.topic, profile(topics.inject.qos))
         self._truth = self.create_publisher(String, topics.ground_truth.topic, profile(topics.ground_truth.qos))
@@ -89,7 +92,7 @@ class Traffic(Node):
         # factors /clock ticks hundreds of times a second; only the latest matters here).
         self._clock_sub = self.create_subscription(Clock, "/clock", lambda _raw: None, profile("clock"),
                                                    raw=True, callback_group=PolledGroup())
-        self.create_timer(0.05, self._send_due)
+        wall_timer(self, 0.05, self._send_due)  # wall time: sim time stands still before t = 0
         self.get_logger().info(  # type: ignore[no-untyped-call]
             f"{self.mode}: {len(self._pending)} vehicles to inject")
 
@@ -101,7 +104,7 @@ class Traffic(Node):
     def _send_due(self) -> None:
         ticks = take_all(self._clock_sub)
         if ticks:
-            self._t = decode_clock(ticks[-1][0]) * 1e-9
+            self._t = (decode_clock(ticks[-1][0]) - self.epoch_ns) * 1e-9
         while self._pending and self._pending[0][0] <= self._t + self.lookahead:
             start, entry, truth = self._pending.pop(0)
             self._inject.publish(String(data=json.dumps({"vehicle": entry, "start_time": start})))

@@ -32,6 +32,7 @@ import numpy as np
 import numpy.typing as npt
 import yaml
 
+from vbi_ros.bag.epoch import bag_epoch_ns
 from vbi_ros.bag.reader import BagReader, TopicInfo
 from vbi_ros.errors import VbiError
 from vbi_ros.sensors.catalogue import load_catalogue
@@ -151,6 +152,7 @@ def load(path: str | Path, *, sensors: str | Path | None = None, warn: Warn | No
         topics = {t.name: t for t in reader.topics}
         scenario_yaml = _scenario_text(reader)
         version = reader.metadata_records().get("vbi_ros", {}).get("vbi_ros_version", "")
+        epoch = bag_epoch_ns(reader)  # stamps are epoch + sim time: work in sim time
         missing: list[str] = []
         _expect(topics, layout.deflection, TRAJECTORY_TYPE, missing)
         has_list = _expect(topics, layout.vehicle_list, STRING_TYPE, missing)
@@ -193,10 +195,11 @@ def load(path: str | Path, *, sensors: str | Path | None = None, warn: Warn | No
             n_messages += 1
             if kind == IMU_TYPE:
                 stamp, az, q = ros_decode.imu_sample(msg)
-                acc[m.topic].add(("accel_z", "pitch_rate"), np.array([stamp], dtype=np.int64), np.array([[az, q]]))
+                acc[m.topic].add(("accel_z", "pitch_rate"), np.array([stamp - epoch], dtype=np.int64),
+                                 np.array([[az, q]]))
             else:
                 names, t_msg, v_msg = ros_decode.trajectory_arrays(msg)
-                acc[m.topic].add(names, t_msg, v_msg)
+                acc[m.topic].add(names, t_msg - epoch, v_msg)
 
     beam, notes = _beam(bag, acc[layout.deflection], node_x, scen_length, scen_supports)
     x_range = (float(beam.x[0]), float(beam.x[-1]))

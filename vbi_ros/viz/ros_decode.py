@@ -53,9 +53,10 @@ def stamp_ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def ns_to_s(ns: npt.ArrayLike) -> FloatArray:
-    """Integer nanoseconds -> seconds (float64)."""
-    return np.asarray(ns, dtype=np.int64).astype(np.float64) * 1e-9
+def ns_to_s(ns: npt.ArrayLike, epoch_ns: int = 0) -> FloatArray:
+    """Stamps [ns] -> sim time [s] (float64): the clock epoch is subtracted in integers first
+    (:mod:`vbi_ros.simtime`)."""
+    return (np.asarray(ns, dtype=np.int64) - np.int64(epoch_ns)).astype(np.float64) * 1e-9
 
 
 def trajectory_arrays(msg: Any) -> tuple[tuple[str, ...], npt.NDArray[np.int64], FloatArray]:
