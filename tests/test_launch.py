@@ -152,10 +152,13 @@ def test_default_graph_of_a_scenario() -> None:
     solver = graph.node("bridge_solver")
     assert solver.module == "vbi_ros.nodes.bridge_solver"
     epoch = "2026-01-01T00:00:00.000Z"  # the documented default clock.epoch
-    assert solver.parameters == {"scenario": str(E01), "rtf": 1.0, "scenario_vehicles": False,
-                                 "wait_for_vehicles": 2, "clock_epoch": epoch}
+    params = dict(solver.parameters)
+    token = params.pop("run_token")
+    assert params == {"scenario": str(E01), "rtf": 1.0, "scenario_vehicles": False,
+                      "wait_for_vehicles": 2, "clock_epoch": epoch}
     assert graph.node("traffic").parameters == {"scenario": str(E01), "clock_epoch": epoch,
-                                                "use_sim_time": True}
+                                                "use_sim_time": True, "run_token": token}
+    assert len(str(token)) == 12 and graph_for_scenario(E01).node("traffic").parameters["run_token"] != token
     assert graph.node("traffic").module == "vbi_ros.nodes.traffic"
 
 
@@ -620,8 +623,11 @@ def test_launch_file_builds_the_graph_with_stub_launch_modules(
 
     basic = nodes(scenario=str(E01))
     assert list(basic) == ["traffic", "bridge_solver"]
-    assert basic["bridge_solver"]["parameters"] == [
-        dict(graph_for_scenario(E01).node("bridge_solver").parameters)]
+    def without_token(params: Mapping[str, Any]) -> dict[str, Any]:
+        return {k: v for k, v in params.items() if k != "run_token"}  # one fresh token per launch
+
+    assert [without_token(p) for p in basic["bridge_solver"]["parameters"]] == [
+        without_token(graph_for_scenario(E01).node("bridge_solver").parameters)]
     assert type(basic["bridge_solver"]["on_exit"][0]).__name__ == "Shutdown"
     full = nodes(scenario=str(E01), rtf="2", duration="3", record=str(tmp_path / "bag"))
     assert list(full) == ["recorder", "traffic", "bridge_solver"]

@@ -386,6 +386,13 @@ def graph_for_scenario(
     waited += [n.strip() for n in wait_for if n.strip() not in waited]
     if waited:
         params[BRIDGE_SOLVER]["wait_for_nodes"] = waited
+    # One token per launch: the solver takes injections only from its own traffic node, so two
+    # runs started on one domain by mistake cannot feed each other vehicles.
+    import uuid
+
+    token = uuid.uuid4().hex[:12]
+    params[BRIDGE_SOLVER]["run_token"] = token
+    params[TRAFFIC]["run_token"] = token
     for name, node_params in params.items():
         node_params["clock_epoch"] = epoch
         if name in SIM_TIME_NODES:

@@ -50,12 +50,18 @@ def signal_status(signal_name: str) -> int:
 
 
 def describe_exit(code: int) -> str:
-    """``exit code 3`` or ``killed by SIGSEGV`` for a ``Popen.returncode``."""
+    """``exit code 3``, ``killed by SIGSEGV`` or ``exit code 143 (stopped by SIGTERM)`` for a
+    ``Popen.returncode`` (128 + N is how a node reports that signal N cut its run short)."""
     if code < 0:
         try:
             return f"killed by {signal.Signals(-code).name}"
         except ValueError:
             return f"killed by signal {-code}"
+    if 128 < code < 128 + 65:
+        try:
+            return f"exit code {code} (stopped by {signal.Signals(code - 128).name})"
+        except ValueError:
+            pass
     return f"exit code {code}"
 
 

@@ -143,8 +143,11 @@ def load_factory(module_name: str) -> NodeFactory:
 def run_standalone(factory: NodeFactory, args: Sequence[str] | None = None) -> int:
     """A node module's ``main``: init ROS, build the node, spin until done/SIGINT/SIGTERM.
 
-    Returns the exit status: ``exit_status()`` if the node ended by itself with non-zero,
-    else ``finish()``'s; 2 if ``make_node`` raised :class:`VbiError` (printed in one line).
+    Returns the exit status: ``exit_status()`` if the node ended by itself with non-zero;
+    when a signal (or the death of the parent process) stopped it, what the node's optional
+    ``stopped_by(signal_name)`` says (non-zero for a run cut short), else ``finish()``'s; 2 if
+    ``make_node`` raised :class:`VbiError` (printed in one line). The node's optional ``hurry``
+    attribute receives the event set by a second signal (skip optional waits in ``finish``).
     """
     argv = list(args) if args is not None else list(sys.argv)
     label = getattr(factory, "__module__", "node").rsplit(".", 1)[-1]
@@ -154,6 +157,8 @@ def run_standalone(factory: NodeFactory, args: Sequence[str] | None = None) -> i
         except VbiError as exc:
             print(f"{label}: error: {exc}", file=sys.stderr)
             return int(ExitStatus.CONFIG_ERROR)
+        if hasattr(node, "hurry"):
+            node.hurry = stop.hurry
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         status: int | None = None
@@ -162,10 +167,13 @@ def run_standalone(factory: NodeFactory, args: Sequence[str] | None = None) -> i
                 while not stop.event.is_set():
                     executor.spin_once(timeout_sec=0.1)
                     status = exit_status_of(node)
-                    if status is not None:
+                    if status is not None or stop.check_parent():
                         break
             except KeyboardInterrupt:
                 pass
+            if status is None and stop.event.is_set():
+                judge = getattr(node, "stopped_by", None)
+                status = int(judge(stop.signal_name)) if callable(judge) else None
             finished = finish_node(node)
             status = finished if not status else status
         finally:

@@ -295,6 +295,10 @@ class Supervisor:
                     self._say(f"{child.name} finished (exit code 0)")
                     if child.name == primary:
                         return StopReason.PRIMARY_DONE, int(ExitStatus.OK), f"{primary} finished"
+                    if primary is not None:  # the run goes on without it: not a success
+                        return (StopReason.NODE_FAILED, int(ExitStatus.NODE_FAILED),
+                                f"node {child.name!r} stopped before {primary} finished "
+                                f"({describe_exit(code)})")
             if all(code is not None for _, code in codes):
                 return StopReason.ALL_DONE, int(ExitStatus.OK), "all nodes finished"
             if deadline is not None and time.monotonic() >= deadline:
@@ -331,8 +335,11 @@ class Supervisor:
                 if previous:
                     self._say(f"{child.name} still running after {previous}; sending {sig.name}")
                 child.send(sig)
+            started = time.monotonic()
             alive = self._wait(alive, seconds)
-            previous = f"{sig.name} + {seconds:g} s"
+            waited = time.monotonic() - started
+            previous = (f"{sig.name} and a second stop request" if self._hurry.is_set()
+                        else f"{sig.name} + {waited:.3g} s")
         for child in alive:
             self._say(f"{child.name} still running after {previous}; sending SIGKILL")
             child.send(signal.SIGKILL)

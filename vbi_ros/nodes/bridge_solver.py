@@ -46,9 +46,13 @@ Parameters (validated; bad values are rejected with a clear reason):
 from __future__ import annotations
 
 import json
-import queue
+import os
+import signal
 import sys
+import threading
 import time
+import uuid
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from enum import Enum
@@ -56,10 +60,11 @@ from typing import Any
 
 import vbi_ros.nodes  # noqa: F401  (loopback DDS discovery by default)
 
-from pydantic import TypeAdapter, ValidationError
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
@@ -70,6 +75,7 @@ from vbi_ros.live.event import LiveBatch, LiveEvent
 from vbi_ros.live.flow import AckWindows, ConsumerKind, ConsumerWindows
 from vbi_ros.live.gate import StartGate
 from vbi_ros.live.heap import release_free_heap
+from vbi_ros.live.injection import InjectionLimits, RejectLog, parse_injection
 from vbi_ros.live.release import Outgoing, ReleaseQueue
 from vbi_ros.nodes import messages
 from vbi_ros.nodes.consumers import ConsumerTracker
@@ -78,8 +84,6 @@ from vbi_ros.nodes.ros_support import declare_bool, declare_float, declare_int, 
 from vbi_ros.nodes.serialize import ImuEncoder, bridge_imu_encoder, encode_channels, vehicle_imu_encoder
 from vbi_ros.scenario import build_config, load_scenario
 from vbi_ros.scenario.build import vehicle_entry
-from vbi_ros.scenario.load import format_validation_error
-from vbi_ros.scenario.vehicles import VehicleParameters
 from vbi_ros.sensors.catalogue import Catalogue, Topic, load_catalogue
 from vbi_ros.sensors.stream import Samples
 from vbi_ros.simtime import format_epoch, parse_epoch, to_ns, to_ns_array
@@ -100,7 +104,10 @@ WALL_BUDGET_S = 0.02
 """Wall seconds one tick may spend publishing before it lets the executor run."""
 FINISH_WAIT_S = 5.0
 """Wall seconds the node waits at the end for subscribers to take the last messages."""
-_VEHICLE_ADAPTER: TypeAdapter[Any] = TypeAdapter(VehicleParameters)
+INBOX_MAX = 10_000
+"""Injections that may wait to be parsed; more are dropped and counted."""
+INJECTIONS_PER_TICK = 20
+"""Injections parsed per tick (about 1 ms each), so a flood cannot stall the stream."""
 
 
 class FlowControl(Enum):
@@ -147,6 +154,17 @@ class BridgeSolver(Node):
         leave = declare_float(self, "leave_distance", 10.0, "m past the bridge at which vehicles leave")
         period = declare_float(self, "publish_period", 0.0, "s of sim time per engine batch (0 = catalogue)")
         epoch_text = declare_str(self, "clock_epoch", "", "date-time of t = 0 ('' = the scenario's clock.epoch)")
+        self.run_token = declare_str(self, "run_token", "", "accept only injections for this run ('' = any)")
+        self.discovery_window = declare_float(self, "discovery_window", 1.0,
+                                              "wall s to discover the domain before t = 0 (another run?)")
+        self.max_vehicles = declare_int(self, "max_vehicles", 100, "most vehicles queued or in the event at once "
+                                        "(injections beyond are refused)", minimum=1)
+        self.limits = InjectionLimits(
+            max_bytes=declare_int(self, "max_injection_bytes", InjectionLimits.max_bytes,
+                                  "longest injection message, characters", minimum=256),
+            horizon_s=declare_float(self, "injection_horizon", InjectionLimits.horizon_s,
+                                    "latest start time of an injection, s after now (runs without a duration)",
+                                    strictly_positive=True))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         if not scenario:
             raise VbiError("parameter scenario: required (path of a scenario YAML file)")
@@ -170,9 +188,16 @@ class BridgeSolver(Node):
         self.acks = AckWindows(ACK_WINDOW)
         self.windows = ConsumerWindows(window=CONSUMER_WINDOW, max_in_flight=CONSUMER_WINDOW)
         self.gate = StartGate(wait_for_nodes, settle)
-        self._inbox: queue.Queue[str] = queue.Queue()
-        self._rejected = 0
+        self._inbox: deque[str] = deque()
+        self._inbox_dropped = 0  # injections beyond INBOX_MAX waiting to be parsed
+        self._inject_lost = 0  # injections DDS reports lost before they reached us
+        self._rejects = RejectLog()
         self._last_error = ""
+        self.hurry = threading.Event()  # set by a second stop signal: skip optional waits
+        self._clock_conflict = ""
+        self._run_id = uuid.uuid4().hex  # tells this run's run info from another run's
+        self._created = time.monotonic()
+        self._other_runs: list[str] = []
         self._started = False
         self._finished = False
         self._step = 0  # next release step
@@ -201,10 +226,20 @@ class BridgeSolver(Node):
                                        self.catalogue.clock.topic)
         self._vehicle_epochs: dict[str, int] = {n: self.tracker.epoch for n in self._vehicle_pubs}
         cat = self.catalogue
-        self.create_subscription(String, cat.traffic.inject.topic, self._on_inject,
-                                 profile(cat.traffic.inject.qos))
+        # KEEP_ALL: a flood of injections waits in DDS instead of silently replacing itself;
+        # what the publisher's own history dropped is reported as lost and counted.
+        inject_qos = profile(cat.traffic.inject.qos)
+        inject_qos.history = HistoryPolicy.KEEP_ALL
+        try:
+            events = SubscriptionEventCallbacks(message_lost=self._on_inject_lost)
+            self.create_subscription(String, cat.traffic.inject.topic, self._on_inject, inject_qos,
+                                     event_callbacks=events)
+        except Exception:  # noqa: BLE001 - an RMW without the message-lost event
+            self.create_subscription(String, cat.traffic.inject.topic, self._on_inject, inject_qos)
         self._run_info_pub.publish(messages.json_string(self._run_info(loaded.scenario.name)))
         self._sent += 1
+        self.create_subscription(String, cat.ground_truth.run_info.topic, self._on_run_info,
+                                 profile(cat.ground_truth.run_info.qos))
         self._diag_timer = self.create_timer(cat.diagnostics.period_wall, self._publish_diagnostics)
         tick = 0.001 if self.rtf <= 0 else min(0.005, max(0.001, cat.clock.period / self.rtf / 4))
         self._tick_timer = self.create_timer(tick, self._tick)
@@ -221,7 +256,7 @@ class BridgeSolver(Node):
     # ------------------------------------------------------------------ set-up
     def _run_info(self, scenario_name: str) -> dict[str, object]:
         cat = self.catalogue
-        return {"scenario": scenario_name, "clock_epoch": format_epoch(self.epoch_ns),
+        return {"run_id": self._run_id, "scenario": scenario_name, "clock_epoch": format_epoch(self.epoch_ns),
                 "clock_epoch_ns": self.epoch_ns, "dt": self.dt, "clock_period": cat.clock.period,
                 "publish_period": self.period, "bridge_length": self.bridge_length,
                 "stamps": "header stamps and /clock are clock_epoch + sim time; JSON times are sim seconds"}
@@ -328,34 +363,45 @@ class BridgeSolver(Node):
         self._origin = (time.monotonic(), self._step)
 
     def _on_inject(self, msg: String) -> None:
-        self._inbox.put(msg.data)
+        if len(self._inbox) >= INBOX_MAX:
+            self._inbox_dropped += 1
+            self._reject(f"{INBOX_MAX} injections are already waiting: this one is dropped")
+            return
+        self._inbox.append(msg.data)
+
+    def _on_inject_lost(self, info: Any) -> None:
+        lost = int(getattr(info, "total_count_change", 0) or 0)
+        self._inject_lost += lost
+        self._reject(f"{lost} injections were lost before they reached the solver")
 
     def _reject(self, why: str) -> None:
-        self._rejected += 1
         self._last_error = why
-        self.get_logger().error(  # type: ignore[no-untyped-call]
-            f"vehicle injection rejected: {why}")
+        for line in self._rejects.reject(why, time.monotonic()):
+            self.get_logger().error(line)  # type: ignore[no-untyped-call]
 
     def _drain_inbox(self) -> None:
-        while True:
+        """Parse and queue up to :data:`INJECTIONS_PER_TICK` waiting injections (a flood is
+        taken in small portions, so the stream keeps going)."""
+        for _ in range(min(INJECTIONS_PER_TICK, len(self._inbox))):
+            raw = self._inbox.popleft()
+            if self.event.vehicles_in_event + self.event.pending >= self.max_vehicles:
+                self._reject(f"admission limit: {self.max_vehicles} vehicles are queued or on the way "
+                             "(parameter max_vehicles)")
+                continue
             try:
-                raw = self._inbox.get_nowait()
-            except queue.Empty:
-                return
-            try:
-                payload = json.loads(raw)
-                if not isinstance(payload, dict) or "vehicle" not in payload:
-                    raise VbiError("expected a JSON object {\"vehicle\": {...}, \"start_time\": s}")
-                start_time = float(payload.get("start_time", self.event.t))
-                vehicle = _VEHICLE_ADAPTER.validate_python(payload["vehicle"])
-                entry = vehicle_entry(vehicle, self.event.vehicles_in_event + self.event.pending,
+                end = self.duration if self.duration > 0 else None
+                injection = parse_injection(raw, self.event.t, end, self.limits)
+                if self.run_token and injection.run and injection.run != self.run_token:
+                    raise VbiError(f"injection: run = {injection.run[:16]!r}: meant for another run "
+                                   f"(this one is {self.run_token!r}); two runs share this ROS domain")
+                entry = vehicle_entry(injection.vehicle, self.event.vehicles_in_event + self.event.pending,
                                       self.bridge_length)
-                self.event.queue(entry, start_time)
+                self.event.queue(entry, injection.start_time)
                 self._vehicle_publishers(entry.name)
-            except ValidationError as exc:
-                self._reject(format_validation_error(exc, "vehicle"))
-            except (VbiError, ValueError, TypeError) as exc:
+            except VbiError as exc:
                 self._reject(str(exc))
+            except (ValueError, TypeError, ArithmeticError, RecursionError) as exc:  # never die of input
+                self._reject(f"injection: {type(exc).__name__}: {str(exc)[:80]}")
 
     def _on_probe_answer(self, name: str) -> None:
         self.windows.answered(name)
@@ -369,6 +415,8 @@ class BridgeSolver(Node):
             self._expire_probes(now)
             return
         self._graph_refreshed = now
+        if self._started and not self._clock_conflict:
+            self._check_clock_sources()
         self.tracker.refresh(self.gate.waited)
         self.tracker.forget_absent()
         kinds = self.tracker.kinds()
@@ -406,7 +454,54 @@ class BridgeSolver(Node):
         clock = self.catalogue.clock.topic
         return [t for t in self._by_topic if t != clock]
 
+    def _other_clocks(self) -> list[str]:
+        """Other clock sources on this domain: runs whose run info we received (another
+        bridge_solver, or a player replaying a bag of one), and /clock publishers beyond our
+        own once the graph shows two (another run's solver may have our very name)."""
+        infos = self.get_publishers_info_by_topic(self.catalogue.clock.topic)
+        found = list(self._other_runs)
+        if len(infos) >= 2:
+            found += sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos
+                             if "_UNKNOWN_" not in i.node_name})  # our own, not yet named
+        return found
+
+    def _on_run_info(self, msg: String) -> None:
+        text = str(msg.data)[:65_536]
+        try:
+            info = json.loads(text)
+        except ValueError:
+            return
+        if isinstance(info, dict) and info.get("run_id") not in (None, self._run_id):
+            label = f"run {str(info.get('run_id'))[:8]} of {str(info.get('scenario'))[:60]}"
+            if label not in self._other_runs:
+                self._other_runs.append(label)
+
+    def _check_clock_sources(self) -> bool:
+        """Refuse to start (before t = 0) or warn loudly (after) when another clock source is on
+        the domain: two runs would mix their data and /clock would jump. True if one is."""
+        others = self._other_clocks()
+        if not others:
+            return False
+        where = f"ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID', '0')}"
+        text = (f"another clock source publishes {self.catalogue.clock.topic} on {where} "
+                f"({', '.join(others)}): two runs on one domain mix their data; stop it or give this "
+                "run a ROS_DOMAIN_ID of its own")
+        if not self._started:
+            self.get_logger().error(text)  # type: ignore[no-untyped-call]
+            self._last_error = text
+            self.exit_status = 2
+            self._end_run()
+        else:
+            self._warn_once("clock-conflict", text)
+            self._clock_conflict = text
+        return True
+
     def _ready_to_start(self) -> bool:
+        if self._check_clock_sources():
+            return False
+        if time.monotonic() - self._created < self.discovery_window:
+            self._waiting_log("discovering the ROS domain")
+            return False
         if self.event.pending < self.wait_for_vehicles:
             self._waiting_log(f"waiting for vehicles: {self.event.pending} of {self.wait_for_vehicles} injected")
             return False
@@ -726,8 +821,9 @@ class BridgeSolver(Node):
         stalled = self._stalled_s + (now - self._held_since if self._held_since is not None else 0.0)
         unpaced = sorted(k for k, c in self.windows.consumers.items()
                          if c.kind in (ConsumerKind.BEST_EFFORT, ConsumerKind.UNPROBEABLE))
-        level = 2 if self.exit_status else (1 if self._rejected or self._joined_late or unpaced else 0)
-        message = self._last_error or ("running" if self._started else self._waiting)
+        level = 2 if self.exit_status or self._clock_conflict else (
+            1 if self._rejects.count or self._joined_late or unpaced else 0)
+        message = self._clock_conflict or self._last_error or ("running" if self._started else self._waiting)
         slowest = max(self.windows.consumers.values(), key=lambda c: c.waited, default=None)
         t = self._released_ns * 1e-9
         self._diag_pub.publish(messages.diagnostics(t, NODE_NAME, level, message, {
@@ -745,7 +841,11 @@ class BridgeSolver(Node):
             "vehicles_on_bridge": self.event.vehicles_on_bridge(),
             "vehicles_pending": self.event.pending,
             "vehicles_joined_late": self._joined_late,
-            "rejected_injections": self._rejected,
+            "rejected_injections": self._rejects.count,
+            "injections_dropped": self._inbox_dropped,
+            "injections_lost": self._inject_lost,
+            "injections_waiting": len(self._inbox),
+            "max_vehicles": self.max_vehicles,
             "messages_published": self._sent,
             "messages_queued": len(self.queue),
             "subscriber_nodes": len(self.windows.consumers),
@@ -760,13 +860,27 @@ class BridgeSolver(Node):
     def finished(self) -> bool:
         return self._finished
 
+    def stopped_by(self, signal_name: str) -> int:
+        """Exit status when a signal (or the death of the launcher) stops the node: 0 for a run
+        without ``duration`` (it runs until stopped), else 128 + the signal number if the run
+        was cut short of its duration."""
+        if self.duration <= 0 or self._finished:
+            return 0
+        t = self._released_ns * 1e-9
+        self.get_logger().error(  # type: ignore[no-untyped-call]
+            f"stopped by {signal_name} at sim time {t:.3f} s of {self.duration:g} s: the run is incomplete")
+        try:
+            return 128 + int(signal.Signals[signal_name])
+        except KeyError:
+            return 1
+
     def finish(self) -> int:
         """Publish the final diagnostics and wait (up to :data:`FINISH_WAIT_S`) until every
         subscriber has acknowledged — and every probed one has taken — what was published."""
         self._publish_diagnostics()
-        deadline = time.monotonic() + FINISH_WAIT_S
+        deadline = time.monotonic() + (0.0 if self.hurry.is_set() else FINISH_WAIT_S)
         executor = self.executor
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not self.hurry.is_set():
             waiting = [c for c in self.windows.consumers.values()
                        if c.kind is ConsumerKind.PROBED and c.unconfirmed > 0]
             if not waiting:

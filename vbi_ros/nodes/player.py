@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import select
+import signal
 import sys
 import threading
 import time
@@ -170,6 +171,8 @@ class Player:
             self.clock.pause()
         self.published = 0
         self.skipped = 0
+        self.completed = False  #: played to the end of the bag
+        self.failed = False     #: playback raised
         self._publishers: dict[str, Publisher] = {}
         self._reliable: list[Publisher] = []
         has_clock_topic = any(t.name == CLOCK_TOPIC and config.topics.matches(t.name)
@@ -314,7 +317,9 @@ class Player:
     def _run(self) -> None:
         try:
             self._play()
+            self.completed = not self.stop.is_set()
         except Exception as exc:  # noqa: BLE001 - report, never leave the node hanging
+            self.failed = True
             self.log.error(f"playback failed: {type(exc).__name__}: {exc}")
         finally:
             self.done.set()
@@ -367,7 +372,9 @@ class Player:
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    """Play a bag until it ends (or SIGINT/SIGTERM); returns the exit status."""
+    """Play a bag until it ends (or SIGINT/SIGTERM); returns the exit status: 0 when the bag
+    was played to its end, 128 + N when signal N stopped it earlier, 1 if playback failed."""
+    status = 0
     with ros_session(args if args is not None else sys.argv), StopSignal() as stop:
         node = Node(NODE_NAME)
         reader: BagReader | None = None
@@ -389,7 +396,7 @@ def main(args: Sequence[str] | None = None) -> int:
             player.start()
             try:
                 while not player.done.is_set():
-                    if stop.event.is_set():
+                    if stop.event.is_set() or stop.check_parent():
                         player.stop.set()
                     executor.spin_once(timeout_sec=0.05)
             except KeyboardInterrupt:
@@ -400,11 +407,19 @@ def main(args: Sequence[str] | None = None) -> int:
                 + (f", {player.skipped} warnings" if player.skipped else "")
             )
             executor.shutdown(timeout_sec=1.0)
+            if player.failed:
+                status = 1
+            elif stop.event.is_set() and not player.completed and not config.loop:
+                # Stopped before the end of the bag: a replay cut short is not a success.
+                node.get_logger().warn(  # type: ignore[no-untyped-call]
+                    f"stopped by {stop.signal_name} before the end of the bag")
+                status = 128 + int(signal.Signals[stop.signal_name]) if stop.signal_name in (
+                    "SIGINT", "SIGTERM") else 1
         finally:
             if reader is not None:
                 reader.close()
             node.destroy_node()  # type: ignore[no-untyped-call]
-    return 0
+    return status
 
 
 if __name__ == "__main__":

@@ -650,6 +650,7 @@ def main(args: Sequence[str] | None = None) -> int:
             try:
                 while not stop.event.is_set() and not recorder.failed.is_set():
                     executor.spin_once(timeout_sec=0.1)
+                    stop.check_parent()  # the launcher was killed: close the bag
             except KeyboardInterrupt:
                 pass
             if stop.signal_name:

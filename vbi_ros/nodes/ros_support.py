@@ -9,6 +9,7 @@ conversion between :mod:`vbi_ros.bag.qos` and rclpy, and message-class lookup by
 from __future__ import annotations
 
 import importlib
+import os
 import signal
 import threading
 from collections.abc import Iterator, Sequence
@@ -88,18 +89,40 @@ def ros_session(args: Sequence[str] | None) -> Iterator[None]:
 
 
 class StopSignal:
-    """Sets :attr:`event` on the first SIGINT/SIGTERM; a second one raises KeyboardInterrupt."""
+    """SIGINT/SIGTERM handling of a node process.
+
+    The first signal sets :attr:`event` (the node stops and finishes: a bag is closed, the
+    last messages are acknowledged); a second one sets :attr:`hurry` (skip optional waits, but
+    still close what must be closed); only a third raises KeyboardInterrupt. A node whose parent
+    process dies (its launcher was killed) is stopped as by SIGTERM (:meth:`check_parent`).
+    """
 
     def __init__(self) -> None:
         self.event = threading.Event()
+        self.hurry = threading.Event()
         self.signal_name = ""
+        self._count = 0
         self._previous: dict[int, Any] = {}
+        self._parent = os.getppid()
 
     def _handle(self, signum: int, _frame: FrameType | None) -> None:
-        if self.event.is_set():
+        self._count += 1
+        if self._count >= 3:
             raise KeyboardInterrupt
+        if self.event.is_set():
+            self.hurry.set()
+            return
         self.signal_name = signal.Signals(signum).name
         self.event.set()
+
+    def check_parent(self) -> bool:
+        """Stop (as on SIGTERM) once the parent process is gone; True if it is."""
+        if self._parent > 1 and os.getppid() != self._parent:
+            if not self.event.is_set():
+                self.signal_name = "SIGTERM"
+                self.event.set()
+            return True
+        return False
 
     def __enter__(self) -> StopSignal:
         for sig in (signal.SIGINT, signal.SIGTERM):

@@ -64,6 +64,7 @@ class Traffic(Node):
             lookahead=declare_float(self, "lookahead", d.lookahead, "s of sim time sent in advance"),
         )
         self.lookahead = random.lookahead
+        self.run_token = declare_str(self, "run_token", "", "tag injections with this run token ('' = none)")
         sensors = declare_str(self, "sensors", "", "topic catalogue YAML ('' = msgs_config)")
         if not scenario:
             raise VbiError("parameter scenario: required (path of a scenario YAML file)")
@@ -107,7 +108,10 @@ class Traffic(Node):
             self._t = (decode_clock(ticks[-1][0]) - self.epoch_ns) * 1e-9
         while self._pending and self._pending[0][0] <= self._t + self.lookahead:
             start, entry, truth = self._pending.pop(0)
-            self._inject.publish(String(data=json.dumps({"vehicle": entry, "start_time": start})))
+            payload: dict[str, Any] = {"vehicle": entry, "start_time": start}
+            if self.run_token:
+                payload["run"] = self.run_token
+            self._inject.publish(String(data=json.dumps(payload)))
             self._truth.publish(String(data=json.dumps(truth, sort_keys=True, default=float)))
             self.sent += 1
 
