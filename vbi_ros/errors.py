@@ -7,6 +7,12 @@ line, so the CLI can print them as they are.
 
 from __future__ import annotations
 
+import reprlib
+
+SHOWN_VALUE_CHARS = 100
+"""At most this many characters of a value are quoted in an error message (see
+:func:`shown`); listed with the other input limits in :mod:`vbi_ros.scenario.limits`."""
+
 
 class VbiError(Exception):
     """Base class of every error raised by vbi_ros."""
@@ -35,8 +41,50 @@ class OutputError(VbiError):
 def field_error(
     cls: type[VbiError], field: str, value: object, allowed: str
 ) -> VbiError:
-    """Build the standard one-line message ``field = value: allowed``."""
-    return cls(f"{field} = {value!r}: {allowed}")
+    """Build the standard one-line message ``field = value: allowed`` (the value cut by
+    :func:`shown`)."""
+    return cls(f"{field} = {shown(value)}: {allowed}")
+
+
+class _ShortRepr(reprlib.Repr):
+    """:mod:`reprlib` with every size bounded, integers included (``repr`` of an integer with
+    thousands of digits is slow, and refused past 4300)."""
+
+    def __init__(self, limit: int) -> None:
+        super().__init__()
+        self.maxlevel = 3
+        self.maxtuple = self.maxlist = self.maxarray = self.maxdict = 6
+        self.maxset = self.maxfrozenset = self.maxdeque = 6
+        self.maxstring = self.maxother = max(limit, 8)
+        self.maxlong = min(max(limit, 8), 40)
+
+    def repr_int(self, x: int, level: int) -> str:
+        if x.bit_length() > 128:
+            return f"<{x.bit_length()}-bit integer>"
+        return super().repr_int(x, level)
+
+    def repr_str(self, x: str, level: int) -> str:
+        # reprlib would repr() the whole text first; cut it before.
+        if len(x) > 4 * self.maxstring:
+            x = x[: 2 * self.maxstring] + x[-2 * self.maxstring:]
+        return super().repr_str(x, level)
+
+    def repr_bytes(self, x: bytes, level: int) -> str:
+        head = bytes(x[: self.maxstring])
+        return repr(head) + ("..." if len(x) > len(head) else "")
+
+
+def shown(value: object, limit: int = SHOWN_VALUE_CHARS) -> str:
+    """``repr(value)`` cut to about ``limit`` characters, in time independent of the value's
+    size (long texts keep their start and end, containers their first items, nesting three
+    levels); never raises."""
+    try:
+        text = _ShortRepr(limit).repr(value)
+    except Exception:  # a broken __repr__ of some object must not hide the real error
+        text = f"<{type(value).__name__}>"
+    if len(text) > limit:
+        text = text[: max(limit - 3, 1)] + "..."
+    return " ".join(text.split("\n")) if "\n" in text else text
 
 
 class ParameterError(ScenarioError):

@@ -1,17 +1,30 @@
-"""Read and validate scenario YAML; turn pydantic's errors into one clear line."""
+"""Read and validate scenario YAML; turn pydantic's errors into one clear line.
+
+Files are read and parsed within the limits of :mod:`vbi_ros.scenario.limits` (size, UTF-8,
+nodes, nesting, duplicate keys: :mod:`vbi_ros.scenario.reader`); values quoted in messages
+are cut to a short length (:func:`vbi_ros.errors.shown`).
+"""
 
 from __future__ import annotations
 
 import difflib
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import BaseModel, ValidationError
 
-from vbi_ros.errors import ScenarioError, VbiError
+from vbi_ros.errors import ScenarioError, VbiError, shown
+from vbi_ros.scenario.damage import DamageModel
+from vbi_ros.scenario.fields import NUMBER_NOT_BOOL
 from vbi_ros.scenario.model import TAGS, Scenario
+from vbi_ros.scenario.profiles import ProfileModel
+from vbi_ros.scenario.reader import bounded_yaml, read_text
+from vbi_ros.scenario.vehicles import VehicleParameters
+
+MESSAGE_CHARS = 300
+"""The validator's own explanation is cut to this many characters."""
 
 
 @dataclass(frozen=True)
@@ -53,16 +66,41 @@ def _models_in(annotation: Any) -> list[type[BaseModel]]:
     return found
 
 
-def _path(loc: tuple[int | str, ...]) -> str:
+def _path(loc: tuple[object, ...]) -> str:
     out = ""
     for part in loc:
-        if isinstance(part, int):
+        if isinstance(part, int) and not isinstance(part, bool):
             out += f"[{part}]"
-        elif part in TAGS or part.startswith("function-"):
+        elif isinstance(part, str) and (part in TAGS or part.startswith("function-")):
             continue
         else:
-            out += ("." if out else "") + part
+            text = part if isinstance(part, str) else shown(part, 40)
+            out += ("." if out else "") + (text if len(text) <= 80 else text[:77] + "...")
     return out or "(scenario)"
+
+
+def _union_tags(union: Any, discriminator: str) -> tuple[str, ...]:
+    """The discriminator values of an ``Annotated[A | B | ..., Field(discriminator=...)]``, in
+    declaration order."""
+    tags: list[str] = []
+    for cls in typing.get_args(typing.get_args(union)[0]):
+        info = cls.model_fields[discriminator]
+        tags.extend(str(t) for t in typing.get_args(info.annotation))
+    return tuple(tags)
+
+
+def _tags_of(where: str, discriminator: str) -> str:
+    """The allowed values of a discriminated union (pydantic does not list them when the
+    discriminator is missing): vehicle models, damage types or profile types."""
+    if discriminator == "model":
+        union: Any = VehicleParameters
+    elif discriminator != "type":
+        return ""
+    elif where.startswith("bridge.damage") or where.startswith("damage"):
+        union = DamageModel
+    else:
+        union = ProfileModel
+    return ", ".join(repr(t) for t in _union_tags(union, discriminator))
 
 
 def format_validation_error(exc: ValidationError, source: str) -> str:
@@ -78,31 +116,45 @@ def format_validation_error(exc: ValidationError, source: str) -> str:
     value = err.get("input")
     if kind == "missing":
         return f"{source}: {where}: required field is missing"
+    if kind == NUMBER_NOT_BOOL:
+        field = str(err.get("ctx", {}).get("field", ""))
+        inner = where if where != "(scenario)" else ""
+        return f"{source}: {inner + '.' if inner else ''}{field} = {_bool_value(value, field)}: {err['msg']}"
     if kind == "extra_forbidden":
         field = str(err["loc"][-1])
-        close = difflib.get_close_matches(field, sorted(_known_fields()), n=1)
+        close = (difflib.get_close_matches(field, sorted(_known_fields()), n=1)
+                 if len(field) <= 60 else [])
         hint = f" (did you mean '{close[0]}'?)" if close else ""
         return f"{source}: {where}: unknown field{hint}"
     if kind in ("union_tag_invalid", "union_tag_not_found"):
         ctx = err.get("ctx", {})
-        tag = ctx.get("discriminator", "type").strip("'")
-        allowed = ctx.get("expected_tags", "")
-        got = ctx.get("tag", None)
-        return f"{source}: {where}.{tag} = {got!r}: must be one of {allowed}"
-    msg = err["msg"].removeprefix("Value error, ")
-    shown = repr(value) if not isinstance(value, dict) else "{...}"
-    return f"{source}: {where} = {shown}: {msg}"
+        tag = str(ctx.get("discriminator", "type")).strip("'")
+        allowed = ctx.get("expected_tags") or _tags_of(where, tag)
+        if kind == "union_tag_not_found":
+            one_of = f" (one of {allowed})" if allowed else ""
+            return f"{source}: {where}.{tag}: required field is missing{one_of}"
+        return f"{source}: {where}.{tag} = {shown(ctx.get('tag', None))}: must be one of {allowed}"
+    msg = " ".join(str(err["msg"]).removeprefix("Value error, ").split())
+    if len(msg) > MESSAGE_CHARS:
+        msg = msg[:MESSAGE_CHARS - 3] + "..."
+    quoted = shown(value) if not isinstance(value, dict) else "{...}"
+    return f"{source}: {where} = {quoted}: {msg}"
+
+
+def _bool_value(data: object, field: str) -> str:
+    """The YAML spelling of the boolean at ``field`` (``key`` or ``key[i][j]``) of ``data``."""
+    key, _, rest = field.partition("[")
+    value = data.get(key) if isinstance(data, dict) else None
+    for part in rest.rstrip("]").split("][") if rest else []:
+        value = value[int(part)] if isinstance(value, (list, tuple)) else None
+    return "true" if value is True else "false" if value is False else shown(value)
 
 
 def safe_yaml(text: str, source: str, error: type[VbiError] = ScenarioError) -> Any:
-    """``yaml.safe_load`` with a one-line ``error`` giving the line and column of a syntax error."""
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise error(f"{source}: not valid YAML{where}: {problem}") from None
+    """``yaml.safe_load`` within the input limits (:func:`vbi_ros.scenario.reader.bounded_yaml`:
+    nodes, nesting, duplicate keys...), with a one-line ``error`` giving the line and column
+    of a problem."""
+    return bounded_yaml(text, source, error)
 
 
 def parse_scenario(text: str, base_dir: Path, source: str = "scenario") -> LoadedScenario:
@@ -121,10 +173,5 @@ def parse_scenario(text: str, base_dir: Path, source: str = "scenario") -> Loade
 def load_scenario(path: str | Path) -> LoadedScenario:
     """Read and validate a scenario file."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"{p}: no such scenario file") from None
-    except OSError as exc:
-        raise ScenarioError(f"{p}: cannot read the scenario ({exc.strerror})") from None
+    text = read_text(p, "scenario")
     return parse_scenario(text, p.resolve().parent, str(p))
