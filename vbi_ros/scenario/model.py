@@ -11,6 +11,7 @@ from typing import Annotated, Literal
 from pydantic import Field, field_validator, model_validator
 
 from vbi_ros.scenario.fields import (
+    FileName,
     Finite,
     Fraction,
     NonNegative,
@@ -139,7 +140,7 @@ class ClockModel(Strict):
 class Scenario(Strict):
     """A complete event."""
 
-    name: str = "scenario"
+    name: FileName = "scenario"
     description: str = ""
     bridge: BridgeModel
     profile: ProfileModel = SmoothRoad(type="smooth")
