@@ -42,20 +42,24 @@ def run(args: argparse.Namespace) -> int:
     from vbi_ros.core.simulate import time_grid
     from vbi_ros.core.summary import format_summary, summarize
     from vbi_ros.io.atomic import check_writable_dir
+    from vbi_ros.io.paths import named_output
     from vbi_ros.io.result_npz import save_result
     from vbi_ros.scenario import build_config, load_scenario
+    from vbi_ros.scenario.budget import check_run
     from vbi_ros.scenario.overrides import override_solver
-    from vbi_ros.scenario.procedure import procedure_options
+    from vbi_ros.scenario.procedure import Procedure, procedure_options
     from vbi_ros.scenario.procedure import run_with_report
 
     loaded = override_solver(load_scenario(args.scenario), solver=args.solver,
                              vbi2d_compatible=args.vbi2d_compatible, dt=args.dt,
                              duration=args.duration, free_vibration=args.free_vibration,
                              interaction=args.interaction, procedure=args.procedure)
-    output: Path = args.output or Path(f"{loaded.scenario.name}.npz")
+    output: Path = args.output or named_output(loaded.scenario.name, ".npz")
     check_writable_dir(output)
     config = build_config(loaded)
     procedure = procedure_options(loaded.scenario.solver)
+    # steps and memory before the time grid (or anything else of the run's size) is allocated
+    check_run(config, iterative=procedure.procedure is not Procedure.COUPLED and config.options.interaction)
     n_steps = time_grid(config)[0].size - 1
     show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty() and n_steps >= 2000)
     start = time.perf_counter()

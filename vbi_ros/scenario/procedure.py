@@ -22,6 +22,7 @@ from typing import TypeVar
 
 from vbi_ros.core.simulate import SimulationConfig, SimulationResult, simulate
 from vbi_ros.errors import ScenarioError, SolverError, field_error
+from vbi_ros.scenario.budget import check_run
 from vbi_ros.scenario.model import SolverModel
 
 ITERATIVE_MODULE = "vbi_ros.core.iterative"
@@ -109,6 +110,7 @@ def run_with_report(config: SimulationConfig,
     """Run ``config`` with the chosen procedure; return the result and the iterative
     procedure's convergence report (``None`` for ``coupled`` and moving-load runs).
 
+    The run's step count and memory are checked first (:func:`vbi_ros.scenario.budget.check_run`).
     ``progress`` is used by ``coupled`` only. The iterative procedures call
     ``simulate_iterative(config, procedure, tolerance, max_iterations, criterion)`` with
     ``procedure`` and ``criterion`` as :class:`enum.StrEnum` members (equal to their strings,
@@ -116,7 +118,9 @@ def run_with_report(config: SimulationConfig,
     ``(result, report)``.
     """
     opts = procedure_options
-    if opts.procedure is Procedure.COUPLED or not config.options.interaction:
+    iterative = opts.procedure is not Procedure.COUPLED and config.options.interaction
+    check_run(config, iterative=iterative)  # steps and memory, before allocating anything
+    if not iterative:
         return simulate(config, progress), None
     solver = _iterative_solver()
     out = solver(config, opts.procedure, opts.tolerance, opts.max_iterations, opts.criterion)
