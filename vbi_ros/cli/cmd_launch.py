@@ -4,6 +4,7 @@ The graph is bridge_solver + traffic, plus a recorder with ``--record BAG`` and 
 with ``--rerun``; each node is a process of its own (``--single-process``: one process, one
 executor). The launch ends when bridge_solver finishes (status 0), a node fails (1), on Ctrl-C
 (130) / SIGTERM (143) or at ``--timeout`` (124); every node is stopped before the command returns.
+A bad scenario is found before any node starts (status 2, also with ``--dry-run``).
 """
 
 from __future__ import annotations
@@ -91,13 +92,19 @@ def _check_modules(modules: list[str]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Build the graph, check it, then run it (or print it with --dry-run)."""
+    """Check the scenario, build the graph, check it, then run it (or print it with --dry-run).
+
+    The scenario is validated as the nodes will (loaded and built, nothing written) before
+    anything starts, so a bad one is one error line and status 2, with --dry-run too."""
     from pathlib import Path
 
     from vbi_ros.launch.graph import Execution, graph_for_scenario
     from vbi_ros.launch.params import params_document
     from vbi_ros.launch.supervisor import Supervisor, SupervisorOptions, node_command
+    from vbi_ros.scenario import load_scenario
+    from vbi_ros.scenario.build import check_scenario
 
+    check_scenario(load_scenario(args.scenario))
     graph = graph_for_scenario(
         args.scenario, rtf=args.rtf, duration=args.duration, record_bag=args.record,
         rerun=args.rerun, single_process=args.single_process, extra=args.overrides,

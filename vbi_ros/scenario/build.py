@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 from vbi_ros.core.beam import BeamModel, BeamSpec, Support, build_beam, mesh_nodes
@@ -19,6 +20,7 @@ from vbi_ros.core.stepper import StepperOptions
 from vbi_ros.core.vehicle import VehicleModel, build_vehicle
 from vbi_ros.errors import ScenarioError
 from vbi_ros.scenario import profiles
+from vbi_ros.scenario.budget import check_beam
 from vbi_ros.scenario.damage import apply_support_changes, element_factors
 from vbi_ros.scenario.load import LoadedScenario
 from vbi_ros.scenario.model import BridgeModel, ProfileModel, SolverModel
@@ -104,6 +106,43 @@ def vehicle_entry(vehicle: VehicleParameters, index: int, bridge_length: float) 
     return VehicleEntry(model, motion, name, vehicle.model)
 
 
+def check_deflects(beam: BeamModel) -> None:
+    """Refuse a mesh whose every node sits on a rigid vertical support (a one-element
+    pinned beam): no node could move up or down, so there would be no deflection to compute
+    and every displacement and amplification factor would be zero or NaN."""
+    vertical = beam.full_to_free[0::2]
+    if not (vertical < beam.n_free).any():
+        xs = ", ".join(f"{x:g}" for x in beam.node_x[:6]) + (", ..." if beam.n_nodes > 6 else "")
+        raise ScenarioError(f"bridge.elements = {beam.n_elements}: every node of the mesh (x = {xs} m) "
+                            "is on a rigid vertical support: no node can deflect, so every displacement "
+                            "would be 0 and every amplification factor NaN; use more elements")
+
+
+def check_scenario(loaded: LoadedScenario) -> SimulationConfig:
+    """Everything :func:`build_config` checks, without writing anything: the configuration
+    is built with the profile's ``save`` left out, and the save target is only checked (an
+    existing file without ``overwrite: true``, a missing or read-only folder). For
+    ``vbi-ros launch``, which must find a bad scenario before it starts any node."""
+    profile = loaded.scenario.profile
+    target = getattr(profile, "save", None)
+    if target is not None:
+        from vbi_ros.io.atomic import check_writable_dir
+        from vbi_ros.errors import VbiError, field_error
+
+        path = profiles.resolve_path(target, loaded.base_dir)
+        if path.exists() and not getattr(profile, "overwrite", False):
+            raise field_error(ScenarioError, "profile.save", str(path),
+                              "the file exists; set 'overwrite: true' to replace it")
+        try:
+            check_writable_dir(path)
+        except VbiError as exc:
+            raise type(exc)(f"profile.save: {exc}") from None
+        scenario = loaded.scenario.model_copy(
+            update={"profile": profile.model_copy(update={"save": None, "overwrite": False})})
+        loaded = replace(loaded, scenario=scenario)
+    return build_config(loaded)
+
+
 def build_config(loaded: LoadedScenario) -> SimulationConfig:
     """The engine configuration of a loaded scenario."""
     return build(loaded)[0]
@@ -117,7 +156,9 @@ def build(loaded: LoadedScenario, beam: BeamModel | None = None,
     bridge and road (a sweep reusing them across runs); otherwise they are built here."""
     sc = loaded.scenario
     if beam is None:
+        check_beam(sc.bridge.elements, len(sc.bridge.supports or ()) + len(sc.bridge.damage))
         beam = build_beam(beam_spec(sc.bridge))
+        check_deflects(beam)
     vehicles = tuple(vehicle_entry(v, i, sc.bridge.length) for i, v in enumerate(sc.vehicles))
     names = [v.name for v in vehicles]
     dup = {n for n in names if names.count(n) > 1}

@@ -158,9 +158,13 @@ ProfileModel = Annotated[
 PROFILE_TAGS = frozenset({"smooth", "step", "ramp", "sine", "file", "iso8608"})
 
 
-def _resolve(path: str, base_dir: Path) -> Path:
+def resolve_path(path: str, base_dir: Path) -> Path:
+    """``path`` of the scenario (``profile.path``, ``profile.save``), relative to ``base_dir``."""
     p = Path(path).expanduser()
     return p if p.is_absolute() else base_dir / p
+
+
+_resolve = resolve_path
 
 
 def _analytic(profile: SmoothRoad | StepRoad | RampRoad | SineRoad) -> RoadProfile:
