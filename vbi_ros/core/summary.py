@@ -2,7 +2,9 @@
 amplification factors (DAF = peak dynamic / peak static response, same sign convention).
 
 Displacement peaks are the most downward (most negative) values; bending-moment peaks the
-largest sagging (positive) values. The reference section is the node nearest mid-length.
+largest sagging (positive) values. The reference section is the node nearest mid-length,
+unless that node never moves (a rigid support at mid-length, the clamped end of a
+one-element cantilever): then it is the nearest node that does.
 """
 
 from __future__ import annotations
@@ -72,10 +74,23 @@ def _peak(values: FloatArray, t: FloatArray, x: FloatArray, lowest: bool) -> Pea
     return Peak(float(values[k, j]), float(x[j]), float(t[k]))
 
 
+def reference_node(x: FloatArray, length: float, disp: FloatArray, disp_static: FloatArray) -> int:
+    """Index of the reference section: the node nearest mid-length, or, if that node's
+    displacement is zero throughout (dynamic and static), the nearest node that moves."""
+    dist = np.abs(x - length / 2)
+    j = int(np.argmin(dist))
+    if disp[:, j].any() or disp_static[:, j].any():
+        return j
+    moving = disp.any(axis=0) | disp_static.any(axis=0)
+    if not moving.any():
+        return j
+    return int(np.argmin(np.where(moving, dist, np.inf)))
+
+
 def summarize(result: SimulationResult) -> EventSummary:
     """Compute the :class:`EventSummary` of ``result``."""
     t, x = result.t, result.beam_x
-    j = int(np.argmin(np.abs(x - result.beam_length / 2)))
+    j = reference_node(x, result.beam_length, result.beam_disp, result.beam_disp_static)
     xj = x[j:j + 1]
 
     def both(dyn: FloatArray, sta: FloatArray, lowest: bool, col: int | None) -> ResponseSummary:
