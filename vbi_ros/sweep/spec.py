@@ -18,11 +18,11 @@ from enum import Enum
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
 from vbi_ros.scenario.load import safe_yaml
-from vbi_ros.errors import ScenarioError
+from vbi_ros.scenario.reader import read_text
+from vbi_ros.errors import ScenarioError, shown
 
 ParamValue = float | int | str | bool
 """A parameter value: a number, a word (e.g. a preset name) or a flag."""
@@ -283,17 +283,14 @@ def parse_sweep(text: str, sweep_dir: Path, source: str = "sweep") -> Sweep:
     base_path = Path(model.base)
     if not base_path.is_absolute():
         base_path = sweep_dir / base_path
-    try:
-        base_text = base_path.read_text(encoding="utf-8")
-    except FileNotFoundError:
+    if not base_path.exists():
         raise SweepError(f"{source}: base = {model.base!r}: no such scenario file "
                          f"({base_path})") from None
-    except OSError as exc:
-        raise SweepError(f"{source}: base = {model.base!r}: cannot read ({exc.strerror})") from None
     try:
-        base_data = yaml.safe_load(base_text)
-    except yaml.YAMLError:
-        raise SweepError(f"{source}: base = {model.base!r}: not valid YAML") from None
+        base_text = read_text(base_path, "scenario", SweepError)
+        base_data = safe_yaml(base_text, str(base_path), SweepError)
+    except SweepError as exc:
+        raise SweepError(f"{source}: base = {shown(model.base)}: {exc}") from None
     if not isinstance(base_data, dict):
         raise SweepError(f"{source}: base = {model.base!r}: a scenario must be a YAML mapping")
     return Sweep(model, source, base_path.resolve(), base_data, base_text,
@@ -342,12 +339,7 @@ def _join(loc: list[Any]) -> str:
 def load_sweep(path: str | Path) -> Sweep:
     """Read and validate a sweep file."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SweepError(f"{p}: no such sweep file") from None
-    except OSError as exc:
-        raise SweepError(f"{p}: cannot read the sweep file ({exc.strerror})") from None
+    text = read_text(p, "sweep", SweepError)
     return parse_sweep(text, p.resolve().parent, str(p))
 
 

@@ -23,6 +23,7 @@ from typing import Any
 from pydantic import BaseModel, TypeAdapter, ValidationError
 
 from vbi_ros.scenario.load import safe_yaml
+from vbi_ros.scenario.reader import read_text
 from vbi_ros.errors import ScenarioError
 from vbi_ros.scenario.load import format_validation_error
 from vbi_ros.scenario.vehicles import (
@@ -114,12 +115,7 @@ def load_preset(path: str | Path) -> dict[str, Any]:
     """Read and validate one preset file; return its fields (those written in the file,
     numbers as floats)."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ScenarioError(f"{p}: no such vehicle preset file") from None
-    except OSError as exc:
-        raise ScenarioError(f"{p}: cannot read the vehicle preset ({exc.strerror})") from None
+    text = read_text(p, "vehicle preset")  # size and UTF-8 limits, one line on failure
     data = safe_yaml(text, str(p))
     return _fields_of(validate_preset(data, str(p)))
 
