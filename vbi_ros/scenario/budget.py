@@ -125,11 +125,12 @@ def _culprit(config: SimulationConfig) -> str:
 
 
 def check_run(config: SimulationConfig, iterative: bool = False,
-              available: int | None = None) -> RunEstimate:
+              available: int | None = None, memory: bool = True) -> RunEstimate:
     """Raise :class:`ScenarioError` if the offline run of ``config`` needs more than
     :data:`MAX_STEPS` steps, more than :data:`MAX_RUN_BYTES` or more than
     :data:`MEMORY_FRACTION` of ``available`` memory (default: :func:`available_memory`);
-    return the estimate otherwise."""
+    return the estimate otherwise. ``memory=False`` checks the step count only (a live run
+    keeps no histories)."""
     est = estimate_run(config, iterative)
     steps = f"{est.n_steps:.3g}" if math.isfinite(est.n_steps) else "unboundedly many"
     if est.n_steps > MAX_STEPS:
@@ -137,6 +138,8 @@ def check_run(config: SimulationConfig, iterative: bool = False,
             f"{_culprit(config)}: the run would take {steps} time steps ({est.duration:.6g} s "
             f"of simulated time); at most {MAX_STEPS:.3g} are allowed (scenarios/README.md, "
             "Limits): use a larger dt or a shorter duration")
+    if not memory:
+        return est
     what = (f"the run would need about {_gib(est.bytes)} of memory ({steps} steps x "
             f"{est.channels} recorded DOFs and wheels)")
     fix = "use a larger solver.dt, a shorter solver.duration or fewer bridge.elements"

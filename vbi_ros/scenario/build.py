@@ -20,7 +20,7 @@ from vbi_ros.core.stepper import StepperOptions
 from vbi_ros.core.vehicle import VehicleModel, build_vehicle
 from vbi_ros.errors import ScenarioError
 from vbi_ros.scenario import profiles
-from vbi_ros.scenario.budget import check_beam
+from vbi_ros.scenario.budget import check_beam, check_run
 from vbi_ros.scenario.damage import apply_support_changes, element_factors
 from vbi_ros.scenario.load import LoadedScenario
 from vbi_ros.scenario.model import BridgeModel, ProfileModel, SolverModel
@@ -122,7 +122,9 @@ def check_scenario(loaded: LoadedScenario) -> SimulationConfig:
     """Everything :func:`build_config` checks, without writing anything: the configuration
     is built with the profile's ``save`` left out, and the save target is only checked (an
     existing file without ``overwrite: true``, a missing or read-only folder). For
-    ``vbi-ros launch``, which must find a bad scenario before it starts any node."""
+    ``vbi-ros launch``, which must find a bad scenario before it starts any node; the step
+    count of the scenario's event is held to the offline limit too (its memory is not: a
+    live run keeps no histories)."""
     profile = loaded.scenario.profile
     target = getattr(profile, "save", None)
     if target is not None:
@@ -140,7 +142,9 @@ def check_scenario(loaded: LoadedScenario) -> SimulationConfig:
         scenario = loaded.scenario.model_copy(
             update={"profile": profile.model_copy(update={"save": None, "overwrite": False})})
         loaded = replace(loaded, scenario=scenario)
-    return build_config(loaded)
+    config = build_config(loaded)
+    check_run(config, memory=False)
+    return config
 
 
 def build_config(loaded: LoadedScenario) -> SimulationConfig:

@@ -26,6 +26,13 @@ MAX_INTEGER_DIGITS = 100
 MAX_NAME_CHARS = 100
 """Characters of a scenario ``name`` (it is also the default output file name)."""
 
+MAX_PROFILE_SAMPLES = 50_000_001
+"""Samples of one road profile, generated (``length``/``dx`` at most 5e7 steps) or read from a
+``.npz`` file (checked on the sizes stored in the file, before anything is decompressed)."""
+
+MAX_PROFILE_CSV_BYTES = 64 << 20
+"""Size of a ``.csv`` profile file [bytes] (64 MiB, about two million rows)."""
+
 MAX_STEPS = 10_000_000
 """Time steps of one offline run (``vbi-ros simulate``, a sweep run): about 2.8 h of
 simulated time at dt = 1 ms."""
@@ -38,6 +45,7 @@ MEMORY_FRACTION = 0.8
 when it starts (``MemAvailable`` of ``/proc/meminfo``)."""
 
 __all__ = [
-    "MAX_FILE_BYTES", "MAX_INTEGER_DIGITS", "MAX_NAME_CHARS", "MAX_RUN_BYTES", "MAX_STEPS",
+    "MAX_FILE_BYTES", "MAX_INTEGER_DIGITS", "MAX_NAME_CHARS", "MAX_PROFILE_CSV_BYTES",
+    "MAX_PROFILE_SAMPLES", "MAX_RUN_BYTES", "MAX_STEPS",
     "MAX_YAML_DEPTH", "MAX_YAML_NODES", "MEMORY_FRACTION", "SHOWN_VALUE_CHARS",
 ]

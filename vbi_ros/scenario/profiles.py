@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import math
+import zipfile
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -35,6 +36,7 @@ from vbi_ros.core.profile import (
 from vbi_ros.errors import ProfileError, ScenarioError, VbiError, field_error
 from vbi_ros.io.atomic import write_atomic
 from vbi_ros.scenario.fields import Finite, Positive, Strict
+from vbi_ros.scenario.limits import MAX_PROFILE_CSV_BYTES, MAX_PROFILE_SAMPLES
 
 FloatArray = NDArray[np.float64]
 log = logging.getLogger(__name__)
@@ -75,9 +77,9 @@ class GridOptions(SampledOptions):
     @model_validator(mode="after")
     def _grid(self) -> GridOptions:
         steps = self.length / self.dx
-        if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or steps > 5e7:
+        if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or steps > MAX_PROFILE_SAMPLES - 1:
             raise ValueError(f"length ({self.length:g} m) must be a multiple of dx ({self.dx:g} m) "
-                             "with at most 5e7 steps")
+                             f"with at most {MAX_PROFILE_SAMPLES - 1:.0e} steps")
         return self
 
 
@@ -233,21 +235,56 @@ def _samples(profile: ProfileModel, base_dir: Path) -> tuple[FloatArray, FloatAr
     return x, analytic.height(x), math.nan, analytic.max_spatial_frequency, f"sampled {profile.type} profile"
 
 
+def _cut(text: str, limit: int = 300) -> str:
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _check_profile_file(path: Path) -> None:
+    """Refuse a profile file larger than the limits before it is read: a ``.npz`` whose
+    arrays would hold more than MAX_PROFILE_SAMPLES values once decompressed, or a ``.csv``
+    larger than MAX_PROFILE_CSV_BYTES; a file that is not a zip archive is left to the
+    reader (it says why)."""
+    if not path.is_file():
+        return
+    suffix = path.suffix.lower()
+    if suffix == ".csv" and path.stat().st_size > MAX_PROFILE_CSV_BYTES:
+        raise field_error(ProfileError, "profile.path", str(path),
+                          f"a .csv profile may be at most {MAX_PROFILE_CSV_BYTES >> 20} MiB")
+    if suffix == ".npz" and zipfile.is_zipfile(path):
+        with zipfile.ZipFile(path) as archive:
+            for info in archive.infolist():
+                if info.file_size > 8 * MAX_PROFILE_SAMPLES + 4096:
+                    raise field_error(ProfileError, "profile.path", str(path),
+                                      f"array {info.filename!r} holds {info.file_size} bytes once "
+                                      f"decompressed; a profile may have at most "
+                                      f"{MAX_PROFILE_SAMPLES:.3g} samples")
+
+
 def _load_file(path: Path) -> SampledProfile:
     try:
+        _check_profile_file(path)
         return load_profile_file(path)
     except ProfileError as exc:
-        raise ProfileError(f"profile.path: {exc}") from None
+        text = str(exc)
+        raise ProfileError(_cut(text if text.startswith("profile.path") else f"profile.path: {text}")) from None
+    except Exception as exc:  # a corrupt archive: BadZipFile, zlib.error, EOFError, ...
+        raise field_error(ProfileError, "profile.path", str(path),
+                          f"cannot read the profile ({type(exc).__name__}: {_cut(str(exc), 120)})") from None
 
 
 def _file_extras(path: Path) -> tuple[float, float]:
     """``(Gd_m3, n_max)`` stored beside a saved ``.npz`` profile (nan, 0 if absent)."""
     if path.suffix.lower() != ".npz":
         return math.nan, 0.0
-    with np.load(path) as data:
-        gd = float(data["Gd_m3"]) if "Gd_m3" in data and data["Gd_m3"].shape == () else math.nan
-        n_max = (float(data[SPATIAL_FREQUENCY_KEY])
-                 if SPATIAL_FREQUENCY_KEY in data and data[SPATIAL_FREQUENCY_KEY].shape == () else 0.0)
+    try:
+        with np.load(path) as data:
+            gd = float(data["Gd_m3"]) if "Gd_m3" in data and data["Gd_m3"].shape == () else math.nan
+            n_max = (float(data[SPATIAL_FREQUENCY_KEY])
+                     if SPATIAL_FREQUENCY_KEY in data and data[SPATIAL_FREQUENCY_KEY].shape == () else 0.0)
+    except Exception as exc:  # a corrupt or odd extra array (object dtype, strings...)
+        raise field_error(ProfileError, "profile.path", str(path),
+                          f"cannot read the profile ({type(exc).__name__}: {_cut(str(exc), 120)})") from None
     return gd, n_max if math.isfinite(n_max) and n_max > 0 else 0.0
 
 
