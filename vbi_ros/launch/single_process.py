@@ -157,6 +157,10 @@ def run_standalone(factory: NodeFactory, args: Sequence[str] | None = None) -> i
         except VbiError as exc:
             print(f"{label}: error: {exc}", file=sys.stderr)
             return int(ExitStatus.CONFIG_ERROR)
+        except KeyboardInterrupt:  # stopped while being built
+            print(f"{label}: stopped by {stop.signal_name or 'SIGINT'} while starting", file=sys.stderr)
+            return signal_status(stop.signal_name or "SIGINT")
+        stop.arm()
         if hasattr(node, "hurry"):
             node.hurry = stop.hurry
         executor = SingleThreadedExecutor()
@@ -199,7 +203,11 @@ class _NoSignals:
 
     def __init__(self) -> None:
         self.event = threading.Event()
+        self.hurry = threading.Event()
         self.signal_name = ""
+
+    def arm(self) -> None:
+        return None
 
 
 @contextmanager
@@ -264,6 +272,7 @@ class SingleProcessRunner:
             codes: dict[str, int | None] = {spec.name: None for spec in self.graph.nodes}
             try:
                 outcome = self._create(factories, Path(tmp), context, executor, nodes)
+                stop.arm()
                 if outcome[0] is StopReason.ALL_DONE:  # created them all
                     outcome = self._spin(executor, nodes, stop, codes)
             finally:

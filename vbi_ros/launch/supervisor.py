@@ -335,11 +335,9 @@ class Supervisor:
                 if previous:
                     self._say(f"{child.name} still running after {previous}; sending {sig.name}")
                 child.send(sig)
-            started = time.monotonic()
             alive = self._wait(alive, seconds)
-            waited = time.monotonic() - started
             previous = (f"{sig.name} and a second stop request" if self._hurry.is_set()
-                        else f"{sig.name} + {waited:.3g} s")
+                        else f"{sig.name} + {seconds:g} s")
         for child in alive:
             self._say(f"{child.name} still running after {previous}; sending SIGKILL")
             child.send(signal.SIGKILL)

@@ -386,6 +386,10 @@ def main(args: Sequence[str] | None = None) -> int:
             except VbiError as exc:
                 print(f"{NODE_NAME}: error: {exc}", file=sys.stderr)
                 return 2
+            except KeyboardInterrupt:
+                print(f"{NODE_NAME}: stopped by {stop.signal_name or 'SIGINT'} while starting", file=sys.stderr)
+                return 130
+            stop.arm()
             node.get_logger().info(  # type: ignore[no-untyped-call]
                 f"playing {config.bag}: {reader.message_count} messages, "
                 f"{(reader.end_ns - reader.start_ns) / 1e9:.3f} s at x{config.rate:g}"

@@ -62,6 +62,7 @@ from vbi_ros.bag.timesource import CLOCK_TOPIC, SimTimeline, TimeSource, decode_
 from vbi_ros.bag.topics import TopicFilter
 from vbi_ros.bag.writer import MiB, BagWriter, Compression, Provenance, TopicSpec, WriterOptions
 from vbi_ros.errors import VbiError
+from vbi_ros.live.heap import release_free_heap
 from vbi_ros.simtime import format_epoch, parse_epoch
 from vbi_ros.nodes.simclock import poll_sim_time
 from vbi_ros.nodes.polling import PolledGroup, take_all
@@ -73,6 +74,11 @@ FINISH_ROUNDS = 20
 """Most :data:`DRAIN_MAX`-sized takes per subscription when the recorder stops."""
 ORPHAN_AFTER_S = 2.0
 """A recorded topic without publishers is unsubscribed once its subscription is this old (s)."""
+TIMELINE_TICKS = 20_000
+"""/clock ticks kept to date messages by (200 s at the solver's 100 ticks per sim s and rtf 1):
+a message is dated within SETTLE_AFTER_S, so older ticks are never needed."""
+HEAP_TRIM_PERIOD_S = 60.0
+"""Wall seconds between returns of freed heap memory to the OS (long recordings)."""
 SETTLE_AFTER_S = 0.25
 """A message still waiting for a later /clock tick after this long (wall) gets the last tick."""
 
@@ -218,7 +224,7 @@ class Recorder:
             self._mode = TimeSource.SYSTEM
         self._clock_ns = 0
         self._clock_seen = False
-        self._timeline = SimTimeline()
+        self._timeline = SimTimeline(max_ticks=TIMELINE_TICKS)
         # undecided time source: (topic id, source ns, receive ns, bytes)
         self._pending: deque[tuple[int, int, int, bytes]] = deque()
         # sim time: published after the last tick known so far: (topic id, source ns, bytes, wall)
@@ -252,6 +258,8 @@ class Recorder:
         wall_timer(node, 0.05, self._settle_awaiting)
         if config.diagnostics_period_s > 0:
             wall_timer(node, config.diagnostics_period_s, self._publish_diagnostics)
+        # Topics of departed vehicles come and go all day: give their freed memory back.
+        wall_timer(node, HEAP_TRIM_PERIOD_S, release_free_heap)
         self._last_diag = (time.monotonic(), 0)
         self._discover()
         self.log.info(f"recording to {config.output} ({config.writer.compression.value} chunks)")
@@ -645,6 +653,10 @@ def main(args: Sequence[str] | None = None) -> int:
             except VbiError as exc:
                 print(f"{NODE_NAME}: error: {exc}", file=sys.stderr)
                 return 2
+            except KeyboardInterrupt:  # stopped while starting: no bag yet
+                print(f"{NODE_NAME}: stopped by {stop.signal_name or 'SIGINT'} while starting", file=sys.stderr)
+                return 130
+            stop.arm()
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             try:

@@ -104,10 +104,18 @@ class StopSignal:
         self._count = 0
         self._previous: dict[int, Any] = {}
         self._parent = os.getppid()
+        self.armed = False
+
+    def arm(self) -> None:
+        """The node is built: from now on a signal asks it to stop (before, while it is being
+        built, a signal interrupts at once: there is nothing to finish)."""
+        self.armed = True
 
     def _handle(self, signum: int, _frame: FrameType | None) -> None:
         self._count += 1
-        if self._count >= 3:
+        if self._count >= 3 or not self.armed:
+            self.signal_name = signal.Signals(signum).name
+            self.event.set()
             raise KeyboardInterrupt
         if self.event.is_set():
             self.hurry.set()

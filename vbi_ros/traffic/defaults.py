@@ -60,6 +60,10 @@ def injection(tv: TrafficVehicle) -> tuple[float, dict[str, Any]]:
     return 0.0, scenario_vehicle(tv, 0.0)
 
 
+MAX_SCHEDULED_VEHICLES = 100_000
+"""Most random vehicles one run may schedule (drawn and validated before t = 0, ~1 ms each)."""
+
+
 @dataclass(frozen=True)
 class RandomTrafficParameters:
     """The traffic node's random-mode parameters (its ROS parameter names) and defaults."""
@@ -79,7 +83,19 @@ class RandomTrafficParameters:
         names = {f.name for f in fields(cls)}
         return cls(**{k: v for k, v in values.items() if k in names})  # type: ignore[arg-type]
 
+    def expected_vehicles(self) -> float:
+        """Vehicles the schedule will hold on average (both directions)."""
+        return (float(self.flow_left_to_right) + float(self.flow_right_to_left)) * float(self.traffic_duration) / 3600.0
+
     def spec(self, bridge_length: float) -> RandomTrafficSpec:
+        """The traffic specification; raises :class:`ScenarioError` when the schedule would
+        exceed :data:`MAX_SCHEDULED_VEHICLES` (it is drawn whole before the run starts)."""
+        expected = self.expected_vehicles()
+        if not expected <= MAX_SCHEDULED_VEHICLES:
+            raise ScenarioError(
+                f"traffic_duration = {float(self.traffic_duration):g} s at {float(self.flow_left_to_right):g} + "
+                f"{float(self.flow_right_to_left):g} veh/h: about {expected:.3g} vehicles, at most "
+                f"{MAX_SCHEDULED_VEHICLES} per run (split the run or lower the flow)")
         return default_spec(bridge_length, {"left_to_right": float(self.flow_left_to_right),
                                             "right_to_left": float(self.flow_right_to_left)},
                             float(self.traffic_duration), int(self.seed), self.class_mix,
