@@ -114,14 +114,15 @@ def _gib(n: float) -> str:
     return f"{gib:.3g} GiB" if gib < 1e6 else f"{n / (1 << 50):.3g} PiB"
 
 
-def _culprit(config: SimulationConfig) -> str:
+def _culprit(config: SimulationConfig, duration: float) -> str:
     """The scenario fields that set the run length, for the message."""
+    dt = f"solver.dt = {config.options.dt:g} s"
     if config.duration is not None:
-        return f"solver.duration = {config.duration:g} s at solver.dt = {config.options.dt:g} s"
-    if config.free_vibration > 0:
-        return (f"solver.dt = {config.options.dt:g} s with solver.free_vibration = "
-                f"{config.free_vibration:g} s")
-    return f"solver.dt = {config.options.dt:g} s"
+        return f"solver.duration = {config.duration:g} s at {dt}"
+    crossing = duration - config.free_vibration
+    if config.free_vibration > crossing:
+        return f"solver.free_vibration = {config.free_vibration:g} s at {dt}"
+    return f"{dt} over the {crossing:.3g} s until the last vehicle has left the bridge"
 
 
 def check_run(config: SimulationConfig, iterative: bool = False,
@@ -135,19 +136,19 @@ def check_run(config: SimulationConfig, iterative: bool = False,
     steps = f"{est.n_steps:.3g}" if math.isfinite(est.n_steps) else "unboundedly many"
     if est.n_steps > MAX_STEPS:
         raise ScenarioError(
-            f"{_culprit(config)}: the run would take {steps} time steps ({est.duration:.6g} s "
+            f"{_culprit(config, est.duration)}: the run would take {steps} time steps ({est.duration:.6g} s "
             f"of simulated time); at most {MAX_STEPS:.3g} are allowed (scenarios/README.md, "
-            "Limits): use a larger dt or a shorter duration")
+            "Limits): use a larger dt or a shorter event")
     if not memory:
         return est
     what = (f"the run would need about {_gib(est.bytes)} of memory ({steps} steps x "
             f"{est.channels} recorded DOFs and wheels)")
     fix = "use a larger solver.dt, a shorter solver.duration or fewer bridge.elements"
     if est.bytes > MAX_RUN_BYTES:
-        raise ScenarioError(f"{_culprit(config)}: {what}; at most {_gib(MAX_RUN_BYTES)} are "
+        raise ScenarioError(f"{_culprit(config, est.duration)}: {what}; at most {_gib(MAX_RUN_BYTES)} are "
                             f"allowed (scenarios/README.md, Limits): {fix}")
     free = available_memory() if available is None else available
     if free is not None and est.bytes > MEMORY_FRACTION * free:
-        raise ScenarioError(f"{_culprit(config)}: {what}; this machine has {_gib(free)} "
+        raise ScenarioError(f"{_culprit(config, est.duration)}: {what}; this machine has {_gib(free)} "
                             f"available, and a run may use {MEMORY_FRACTION:.0%} of it: {fix}")
     return est

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 
@@ -18,7 +21,7 @@ from vbi_ros.core.simulate import SimulationConfig, VehicleEntry
 from vbi_ros.core.step_solvers import SolverKind
 from vbi_ros.core.stepper import StepperOptions
 from vbi_ros.core.vehicle import VehicleModel, build_vehicle
-from vbi_ros.errors import ScenarioError
+from vbi_ros.errors import ScenarioError, VbiError
 from vbi_ros.scenario import profiles
 from vbi_ros.scenario.budget import check_beam, check_run
 from vbi_ros.scenario.damage import apply_support_changes, element_factors
@@ -106,6 +109,27 @@ def vehicle_entry(vehicle: VehicleParameters, index: int, bridge_length: float) 
     return VehicleEntry(model, motion, name, vehicle.model)
 
 
+@contextmanager
+def numeric_guard(where: str, fields: str) -> Iterator[None]:
+    """Turn a numerical failure of the engine on extreme values (an overflow, a division by
+    zero, a failed eigensolver, infinities in a matrix) into one :class:`ScenarioError` line
+    naming the section and the fields to check; VbiError passes through. numpy's overflow
+    warnings on the way to such a failure are dropped with it (the error says it all); if the
+    block succeeds they are issued as usual."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            yield
+        except VbiError:
+            raise
+        except (ArithmeticError, ValueError) as exc:  # numpy/scipy LinAlgError is a ValueError
+            detail = " ".join(str(exc).split())[:120] or type(exc).__name__
+            raise ScenarioError(f"{where}: cannot build the model from these values "
+                                f"({type(exc).__name__}: {detail}); check {fields}") from None
+    for w in caught:
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
+
+
 def check_deflects(beam: BeamModel) -> None:
     """Refuse a mesh whose every node sits on a rigid vertical support (a one-element
     pinned beam): no node could move up or down, so there would be no deflection to compute
@@ -129,7 +153,7 @@ def check_scenario(loaded: LoadedScenario) -> SimulationConfig:
     target = getattr(profile, "save", None)
     if target is not None:
         from vbi_ros.io.atomic import check_writable_dir
-        from vbi_ros.errors import VbiError, field_error
+        from vbi_ros.errors import field_error
 
         path = profiles.resolve_path(target, loaded.base_dir)
         if path.exists() and not getattr(profile, "overwrite", False):
@@ -161,16 +185,23 @@ def build(loaded: LoadedScenario, beam: BeamModel | None = None,
     sc = loaded.scenario
     if beam is None:
         check_beam(sc.bridge.elements, len(sc.bridge.supports or ()) + len(sc.bridge.damage))
-        beam = build_beam(beam_spec(sc.bridge))
+        with numeric_guard("bridge", "length, elements, youngs_modulus, second_moment_of_area, "
+                           "mass_per_length and the supports"):
+            beam = build_beam(beam_spec(sc.bridge))
         check_deflects(beam)
-    vehicles = tuple(vehicle_entry(v, i, sc.bridge.length) for i, v in enumerate(sc.vehicles))
+    vehicles_list = []
+    for i, v in enumerate(sc.vehicles):
+        with numeric_guard(f"vehicles[{i}]", "its masses, stiffnesses, dampings, positions and motion"):
+            vehicles_list.append(vehicle_entry(v, i, sc.bridge.length))
+    vehicles = tuple(vehicles_list)
     names = [v.name for v in vehicles]
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise ScenarioError(f"vehicles: names must be unique, {sorted(dup)} repeated")
     if profile is None:
         profile = road_profile(sc.profile, loaded.base_dir)
-    step = choose_time_step(sc.solver, beam, vehicles, profile)
+    with numeric_guard("solver", "dt and the time-step rule's fields"):
+        step = choose_time_step(sc.solver, beam, vehicles, profile)
     config = SimulationConfig(
         beam=beam,
         profile=profile,

@@ -116,6 +116,10 @@ def format_validation_error(exc: ValidationError, source: str) -> str:
     value = err.get("input")
     if kind == "missing":
         return f"{source}: {where}: required field is missing"
+    if kind == "invalid_key":
+        parent = _path(tuple(err["loc"])[:-1])
+        return (f"{source}: {parent}: the key {shown(value, 40)} is not a field name (keys are "
+                "text)")
     if kind == NUMBER_NOT_BOOL:
         field = str(err.get("ctx", {}).get("field", ""))
         inner = where if where != "(scenario)" else ""
@@ -133,7 +137,8 @@ def format_validation_error(exc: ValidationError, source: str) -> str:
         if kind == "union_tag_not_found":
             one_of = f" (one of {allowed})" if allowed else ""
             return f"{source}: {where}.{tag}: required field is missing{one_of}"
-        return f"{source}: {where}.{tag} = {shown(ctx.get('tag', None))}: must be one of {allowed}"
+        got = value.get(tag) if isinstance(value, dict) and tag in value else ctx.get("tag", None)
+        return f"{source}: {where}.{tag} = {shown(got)}: must be one of {allowed}"
     msg = " ".join(str(err["msg"]).removeprefix("Value error, ").split())
     if len(msg) > MESSAGE_CHARS:
         msg = msg[:MESSAGE_CHARS - 3] + "..."

@@ -243,15 +243,17 @@ def _cut(text: str, limit: int = 300) -> str:
 def _check_profile_file(path: Path) -> None:
     """Refuse a profile file larger than the limits before it is read: a ``.npz`` whose
     arrays would hold more than MAX_PROFILE_SAMPLES values once decompressed, or a ``.csv``
-    larger than MAX_PROFILE_CSV_BYTES; a file that is not a zip archive is left to the
-    reader (it says why)."""
+    larger than MAX_PROFILE_CSV_BYTES, or a ``.npz`` that is not a zip archive."""
     if not path.is_file():
         return
     suffix = path.suffix.lower()
     if suffix == ".csv" and path.stat().st_size > MAX_PROFILE_CSV_BYTES:
         raise field_error(ProfileError, "profile.path", str(path),
                           f"a .csv profile may be at most {MAX_PROFILE_CSV_BYTES >> 20} MiB")
-    if suffix == ".npz" and zipfile.is_zipfile(path):
+    if suffix == ".npz" and not zipfile.is_zipfile(path):
+        raise field_error(ProfileError, "profile.path", str(path),
+                          "not a .npz archive (not a zip file)")
+    if suffix == ".npz":
         with zipfile.ZipFile(path) as archive:
             for info in archive.infolist():
                 if info.file_size > 8 * MAX_PROFILE_SAMPLES + 4096:

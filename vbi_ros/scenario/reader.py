@@ -90,11 +90,15 @@ def decode(data: bytes, source: str, error: type[VbiError] = ScenarioError) -> s
     if data.startswith((b"\xff\xfe", b"\xfe\xff")):
         raise error(f"{source}: the file is UTF-16 text; save it as UTF-8")
     try:
-        return data.decode("utf-8-sig")
+        text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         byte = data[exc.start:exc.start + 1]
         raise error(f"{source}: not UTF-8 text (byte 0x{byte.hex()} at offset {exc.start}); "
                     "a YAML file must be saved as UTF-8") from None
+    if "\x00" in text:
+        raise error(f"{source}: the file holds NUL bytes (binary data, or UTF-16/UTF-32 text); "
+                    "a YAML file must be UTF-8 text")
+    return text
 
 
 class _Constructor(SafeConstructor):  # type: ignore[misc]
@@ -124,13 +128,25 @@ def _at(mark: Mark | None) -> str:
 
 @dataclass
 class _Frame:
-    """An open sequence or mapping while composing."""
+    """An open sequence or mapping while composing; ``parent`` and ``slot`` (its key or index
+    there) give its path, built only for a message."""
 
     node: SequenceNode | MappingNode
-    path: str
+    parent: _Frame | None = None
+    slot: object = None
     key: Node | None = None  # mapping: the key waiting for its value
     keys: dict[tuple[str, str], Mark] = field(default_factory=dict)
     height: int = 1  # levels of the subtree composed so far (this node included)
+
+    @property
+    def path(self) -> str:
+        parts: list[str] = []
+        frame: _Frame | None = self
+        while frame is not None and frame.parent is not None:
+            slot = frame.slot
+            parts.append(f"[{slot}]" if isinstance(slot, int) else f".{slot}")
+            frame = frame.parent
+        return "".join(reversed(parts)).lstrip(".")
 
 
 class _Composer:
@@ -194,7 +210,6 @@ class _Composer:
         while True:
             event = self.next()
             depth = len(stack) + 1
-            path = self._child_path(stack[-1]) if stack else ""
             if isinstance(event, AliasEvent):
                 node = self.anchors.get(event.anchor)
                 if node is None:
@@ -229,9 +244,11 @@ class _Composer:
                     node = MappingNode(tag, [], event.start_mark, None, flow_style=event.flow_style)
                 self._anchor(event.anchor, node, event)
                 self._count(1, depth, event.start_mark)
+                parent = stack[-1] if stack else None
+                slot = self._slot(parent)
                 self._attach(stack, node)
                 self.open.add(id(node))
-                stack.append(_Frame(node, path))
+                stack.append(_Frame(node, parent, slot))
                 self.size[id(node)] = self.total  # start; the size is the difference at the end
                 continue
             elif isinstance(event, (SequenceEndEvent, MappingEndEvent)):
@@ -253,13 +270,16 @@ class _Composer:
             self._attach(stack, node)
             stack[-1].height = max(stack[-1].height, child_height + 1)
 
-    def _child_path(self, frame: _Frame) -> str:
+    @staticmethod
+    def _slot(frame: _Frame | None) -> object:
+        """Where the next child of ``frame`` goes: its index, or its key's text."""
+        if frame is None:
+            return None
         if isinstance(frame.node, SequenceNode):
-            return f"{frame.path}[{len(frame.node.value)}]"
+            return len(frame.node.value)
         if frame.key is None:
-            return frame.path  # the key itself
-        key = frame.key.value if isinstance(frame.key, ScalarNode) else "?"
-        return f"{frame.path}.{key}" if frame.path else str(key)
+            return "?"  # a collection used as a key
+        return frame.key.value if isinstance(frame.key, ScalarNode) else "?"
 
     def _attach(self, stack: list[_Frame], node: Node) -> None:
         if not stack:
