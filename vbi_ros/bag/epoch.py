@@ -27,7 +27,7 @@ def _parse(value: object) -> int | None:
         number = int(str(value).strip())
     except ValueError:
         return None
-    return number if number >= 0 else None
+    return number if 0 <= number < 2**63 else None
 
 
 def decode_string(data: bytes) -> str:

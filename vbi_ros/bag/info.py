@@ -87,7 +87,7 @@ def collect_info(path: Path | str) -> BagInfo:
             compression=tuple(reader.chunk_compression),
             topics=topics,
             custom_data=custom,
-            attachments=tuple(a.name for a in reader.attachments()),
+            attachments=tuple(reader.attachment_names),
             epoch_ns=bag_epoch_ns(reader),
         )
 
@@ -103,12 +103,19 @@ def _size(n: int) -> str:
 
 def _stamp(ns: int) -> str:
     seconds, frac = divmod(ns, 1_000_000_000)
-    text = time.strftime("%b %d %Y %H:%M:%S", time.gmtime(seconds))
+    try:
+        text = time.strftime("%b %d %Y %H:%M:%S", time.gmtime(seconds))
+    except (OverflowError, OSError, ValueError):
+        text = "(date out of range)"
     return f"{text}.{frac:09d} ({seconds}.{frac:09d})"
 
 
-def format_info(info: BagInfo) -> str:
-    """The text report."""
+#: The integrity line of a report that only read the summaries.
+NOT_VERIFIED = "summary only (`vbi-ros info --verify` checks every chunk CRC)"
+
+
+def format_info(info: BagInfo, integrity: str | None = None) -> str:
+    """The text report; ``integrity`` (if given) is what was verified."""
     label = 19
     lines = [
         f"{'Files:':<{label}}{info.files[0] if info.files else ''}",
@@ -145,4 +152,6 @@ def format_info(info: BagInfo) -> str:
     extra = {k: v for k, v in info.custom_data.items() if k != "vbi_ros.time_source"}
     if extra:
         lines.append(f"{'Custom data:':<{label}}" + ", ".join(f"{k}={v}" for k, v in sorted(extra.items())))
+    if integrity is not None:
+        lines.append(f"{'Integrity:':<{label}}{integrity}")
     return "\n".join(lines)

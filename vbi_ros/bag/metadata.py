@@ -14,6 +14,8 @@ MCAP chunk compression is internal to the storage plugin, so ``compression_forma
 from __future__ import annotations
 
 import os
+import re
+import stat
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,7 +23,7 @@ from typing import Any
 
 import yaml
 
-from vbi_ros.bag.errors import BagError
+from vbi_ros.bag.errors import BagError, BagMetadataError, one_line, show
 from vbi_ros.bag.qos import QosProfile, dump_profiles, parse_profiles
 
 METADATA_FILENAME = "metadata.yaml"
@@ -142,7 +144,10 @@ def write_metadata(folder: Path, metadata: BagMetadata) -> Path:
     tmp = folder / f".{METADATA_FILENAME}.tmp"
     text = dump_yaml({TOP_KEY: metadata.to_dict()})
     try:
-        with open(tmp, "w", encoding="utf-8") as stream:
+        if os.path.lexists(tmp):
+            os.unlink(tmp)  # never write through a stale file or a planted symlink
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        with open(fd, "w", encoding="utf-8") as stream:
             stream.write(text)
             stream.flush()
             os.fsync(stream.fileno())
@@ -152,64 +157,214 @@ def write_metadata(folder: Path, metadata: BagMetadata) -> Path:
     return path
 
 
-def _ns(node: Any, key: str) -> int:
-    if isinstance(node, Mapping):
-        return int(node.get(key, 0) or 0)
-    return int(node or 0)
+#: Largest accepted ``metadata.yaml`` (a bag with thousands of topics has well under 1 MiB).
+MAX_METADATA_BYTES = 16 * 2**20
+_INT_MAX = 2**63 - 1
 
 
-def metadata_from_dict(info: Mapping[str, Any]) -> BagMetadata:
-    """Parse the inner mapping of any rosbag2 version (>= 1); missing fields get defaults."""
+class _Fields:
+    """Typed access to the parsed YAML, with one-line errors naming the field."""
+
+    def __init__(self, path: Path | str) -> None:
+        self.path = path
+
+    def fail(self, where: str, value: Any, allowed: str) -> BagMetadataError:
+        return BagMetadataError(
+            f"{self.path}: {where} = {show(value)}: {allowed}{_rebuild_hint(self.path)}"
+        )
+
+    def mapping(self, node: Any, where: str, default_empty: bool = True) -> Mapping[str, Any]:
+        if node is None and default_empty:
+            return {}
+        if not isinstance(node, Mapping):
+            raise self.fail(where, node, "must be a mapping")
+        return node
+
+    def sequence(self, node: Any, where: str) -> list[Any]:
+        if node is None:
+            return []
+        if not isinstance(node, list):
+            raise self.fail(where, node, "must be a list")
+        return node
+
+    def integer(self, node: Any, where: str, default: int = 0) -> int:
+        if node is None or node == "":
+            return default
+        if isinstance(node, bool) or not isinstance(node, (int, str)):
+            raise self.fail(where, node, f"must be an integer from 0 to {_INT_MAX}")
+        try:
+            value = int(node)
+        except ValueError:
+            raise self.fail(where, node, f"must be an integer from 0 to {_INT_MAX}") from None
+        if not 0 <= value <= _INT_MAX:
+            raise self.fail(where, node, f"must be an integer from 0 to {_INT_MAX}")
+        return value
+
+    def nanoseconds(self, node: Any, key: str, where: str) -> int:
+        if isinstance(node, Mapping):
+            return self.integer(node.get(key), f"{where}.{key}")
+        return self.integer(node, where)
+
+    def text(self, node: Any, where: str, default: str = "", limit: int = 1 << 20) -> str:
+        if node is None:
+            return default
+        if isinstance(node, (list, dict, bytes)) or not isinstance(node, (str, int, float, bool)):
+            raise self.fail(where, node, "must be a string")
+        value = node if isinstance(node, str) else str(node)
+        if len(value) > limit:
+            raise self.fail(where, value, f"must be at most {limit} characters")
+        return value
+
+
+def _rebuild_hint(path: Path | str) -> str:
+    folder = Path(path).parent
+    return f" - `vbi-ros bag recover {folder}` rebuilds metadata.yaml from the .mcap files"
+
+
+def metadata_from_dict(info: Mapping[str, Any], path: Path | str = METADATA_FILENAME) -> BagMetadata:
+    """Parse the inner mapping of any rosbag2 version (>= 1); missing fields get defaults.
+
+    Fields of the wrong type or out of range raise :class:`BagMetadataError` (one line, naming
+    the field); ``path`` is the file named in the message.
+    """
+    f = _Fields(path)
+    info = f.mapping(info, TOP_KEY, default_empty=False)
     topics = []
-    for item in info.get("topics_with_message_count") or []:
-        tm = item.get("topic_metadata", {})
+    for k, item in enumerate(f.sequence(info.get("topics_with_message_count"),
+                                        "topics_with_message_count")):
+        where = f"topics_with_message_count[{k}]"
+        item = f.mapping(item, where, default_empty=False)
+        tm = f.mapping(item.get("topic_metadata"), f"{where}.topic_metadata")
+        qos = tm.get("offered_qos_profiles")
+        if qos is not None and not isinstance(qos, (str, list)):
+            raise f.fail(f"{where}.topic_metadata.offered_qos_profiles", qos,
+                         "must be a YAML string or a list")
         topics.append(
             TopicInformation(
                 TopicMetadata(
-                    name=str(tm.get("name", "")),
-                    type=str(tm.get("type", "")),
-                    serialization_format=str(tm.get("serialization_format", "cdr")),
-                    offered_qos_profiles=tuple(parse_profiles(tm.get("offered_qos_profiles"))),
-                    type_description_hash=str(tm.get("type_description_hash", "") or ""),
+                    name=f.text(tm.get("name"), f"{where}.topic_metadata.name"),
+                    type=f.text(tm.get("type"), f"{where}.topic_metadata.type"),
+                    serialization_format=f.text(tm.get("serialization_format"),
+                                                f"{where}.topic_metadata.serialization_format",
+                                                "cdr"),
+                    offered_qos_profiles=tuple(parse_profiles(qos)),
+                    type_description_hash=f.text(tm.get("type_description_hash"),
+                                                 f"{where}.topic_metadata.type_description_hash"),
                 ),
-                int(item.get("message_count", 0) or 0),
+                f.integer(item.get("message_count"), f"{where}.message_count"),
             )
         )
-    files = [
-        FileInformation(
-            path=str(f.get("path", "")),
-            starting_time_ns=_ns(f.get("starting_time"), "nanoseconds_since_epoch"),
-            duration_ns=_ns(f.get("duration"), "nanoseconds"),
-            message_count=int(f.get("message_count", 0) or 0),
+    files = []
+    for k, node in enumerate(f.sequence(info.get("files"), "files")):
+        where = f"files[{k}]"
+        node = f.mapping(node, where, default_empty=False)
+        if node.get("path") in (None, ""):
+            raise f.fail(f"{where}.path", node.get("path"), "must be a file name")
+        files.append(
+            FileInformation(
+                path=f.text(node.get("path"), f"{where}.path", limit=4096),
+                starting_time_ns=f.nanoseconds(node.get("starting_time"),
+                                               "nanoseconds_since_epoch", f"{where}.starting_time"),
+                duration_ns=f.nanoseconds(node.get("duration"), "nanoseconds", f"{where}.duration"),
+                message_count=f.integer(node.get("message_count"), f"{where}.message_count"),
+            )
         )
-        for f in info.get("files") or []
+    relative = [
+        f.text(p, f"relative_file_paths[{k}]", limit=4096)
+        for k, p in enumerate(f.sequence(info.get("relative_file_paths"), "relative_file_paths"))
     ]
     if not files:
-        files = [FileInformation(str(p), 0, 0, 0) for p in info.get("relative_file_paths") or []]
+        files = [FileInformation(p, 0, 0, 0) for p in relative]
+    elif relative and relative != [x.path for x in files]:
+        raise f.fail("relative_file_paths", relative,
+                     f"does not match files[].path {show([x.path for x in files])}")
+    custom: dict[str, str] = {}
+    for key, value in f.mapping(info.get("custom_data"), "custom_data").items():
+        name = f.text(key, "custom_data key", limit=4096)
+        custom[name] = f.text(value, f"custom_data[{name!r}]")
     return BagMetadata(
-        starting_time_ns=_ns(info.get("starting_time"), "nanoseconds_since_epoch"),
-        duration_ns=_ns(info.get("duration"), "nanoseconds"),
-        message_count=int(info.get("message_count", 0) or 0),
+        starting_time_ns=f.nanoseconds(info.get("starting_time"), "nanoseconds_since_epoch",
+                                       "starting_time"),
+        duration_ns=f.nanoseconds(info.get("duration"), "nanoseconds", "duration"),
+        message_count=f.integer(info.get("message_count"), "message_count"),
         topics=tuple(topics),
         files=tuple(files),
-        custom_data={str(k): str(v) for k, v in (info.get("custom_data") or {}).items()},
-        version=int(info.get("version", METADATA_VERSION)),
-        storage_identifier=str(info.get("storage_identifier", "")),
-        compression_format=str(info.get("compression_format", "") or ""),
-        compression_mode=str(info.get("compression_mode", "") or ""),
-        ros_distro=str(info.get("ros_distro", "") or ""),
+        custom_data=custom,
+        version=f.integer(info.get("version"), "version", METADATA_VERSION),
+        storage_identifier=f.text(info.get("storage_identifier"), "storage_identifier"),
+        compression_format=f.text(info.get("compression_format"), "compression_format"),
+        compression_mode=f.text(info.get("compression_mode"), "compression_mode"),
+        ros_distro=f.text(info.get("ros_distro"), "ros_distro"),
     )
 
 
+_MAX_DEPTH = 100
+_DEEP_INDENT = re.compile(rf"^[ \t]{{{2 * _MAX_DEPTH},}}\S", re.MULTILINE)
+_BRACKETS = str.maketrans("", "", "".join(chr(c) for c in range(128) if chr(c) not in "[]{}"))
+
+
+def _too_deep(text: str) -> bool:
+    """Whether YAML text nests deeper than any metadata.yaml (PyYAML's parse time grows with
+    the square of the depth before it runs out of stack)."""
+    if _DEEP_INDENT.search(text):
+        return True
+    depth = 0
+    for char in text.translate(_BRACKETS):
+        if char in "[{":
+            depth += 1
+            if depth > _MAX_DEPTH:
+                return True
+        elif char in "]}":
+            depth = max(depth - 1, 0)
+    return False
+
+
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or type(exc).__name__
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    return one_line(f"{problem}{where}", 200)
+
+
 def read_metadata(folder: Path) -> BagMetadata:
-    """Read ``folder/metadata.yaml``; raises :class:`BagError` if missing or malformed."""
+    """Read ``folder/metadata.yaml``; raises :class:`BagMetadataError` if missing or malformed."""
     path = folder / METADATA_FILENAME
+    hint = _rebuild_hint(path)
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            raise BagMetadataError(f"{path}: not a regular file{hint}")
+        with open(path, "rb") as stream:
+            raw = stream.read(MAX_METADATA_BYTES + 1)
     except FileNotFoundError as exc:
-        raise BagError(f"{path}: no such file") from exc
-    except (OSError, yaml.YAMLError) as exc:
-        raise BagError(f"{path}: cannot parse metadata: {exc}") from exc
+        raise BagMetadataError(f"{path}: no such file") from exc
+    except OSError as exc:
+        raise BagMetadataError(f"{path}: cannot read: {exc.strerror or exc}") from exc
+    if len(raw) > MAX_METADATA_BYTES:
+        raise BagMetadataError(
+            f"{path}: larger than {MAX_METADATA_BYTES // 2**20} MiB, not a rosbag2 metadata file{hint}"
+        )
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise BagMetadataError(
+            f"{path}: not a text file (invalid UTF-8 at byte {exc.start}){hint}"
+        ) from None
+    if _too_deep(text):
+        raise BagMetadataError(
+            f"{path}: nested more than {_MAX_DEPTH} levels deep, not a rosbag2 metadata file{hint}"
+        )
+    if "\x00" in text:
+        raise BagMetadataError(f"{path}: not a text file (NUL byte at {text.index(chr(0))}){hint}")
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise BagMetadataError(f"{path}: cannot parse metadata: {_yaml_problem(exc)}{hint}") from None
+    except (RecursionError, MemoryError, ValueError, TypeError, OverflowError) as exc:
+        raise BagMetadataError(
+            f"{path}: cannot parse metadata ({type(exc).__name__}){hint}"
+        ) from None
     if not isinstance(data, Mapping) or not isinstance(data.get(TOP_KEY), Mapping):
-        raise BagError(f"{path}: not a rosbag2 metadata file (no '{TOP_KEY}' mapping)")
-    return metadata_from_dict(data[TOP_KEY])
+        raise BagMetadataError(
+            f"{path}: not a rosbag2 metadata file (no '{TOP_KEY}' mapping){hint}"
+        )
+    return metadata_from_dict(data[TOP_KEY], path)

@@ -207,9 +207,19 @@ def parse_profiles(serialized: str | Sequence[Any] | None) -> list[QosProfile]:
         items = yaml.safe_load(serialized) if isinstance(serialized, str) else serialized
     except yaml.YAMLError:
         return []
+    except (RecursionError, ValueError, TypeError):
+        return []
     if not isinstance(items, list):
         return []
-    return [profile_from_dict(item) for item in items if isinstance(item, dict)]
+    profiles = []
+    for item in items:
+        if not isinstance(item, dict):
+            continue
+        try:
+            profiles.append(profile_from_dict(item))
+        except (ValueError, TypeError, OverflowError, AttributeError):
+            continue  # a malformed profile: QoS is advisory
+    return profiles
 
 
 def adapt_request_to_offers(offers: Sequence[QosProfile], depth: int = DEFAULT_DEPTH) -> QosProfile:

@@ -1,9 +1,13 @@
 """Read rosbag2 MCAP bags (ours or rosbag2's): a bag folder, or a bare ``.mcap`` file.
 
-Files are listed by ``metadata.yaml`` when present (else every ``*.mcap`` in the folder).
-Each file must have a summary (a cleanly closed file); otherwise :class:`BagCorruptError`
-suggests ``vbi-ros bag recover``. Messages of all files come out in log-time order; a chunk
-that cannot be read (CRC mismatch, bad compression) is skipped with a warning.
+Files are listed by ``metadata.yaml`` when present (else every ``*.mcap`` in the folder); a
+listed path must stay inside the bag folder (no absolute paths, no ``..``, no symlink that
+leads out), and only regular files are opened. Each file must have a summary (a cleanly closed
+file) whose CRC checks out and whose chunk index points at chunks; otherwise
+:class:`BagCorruptError` suggests ``vbi-ros bag recover``. Messages of all files come out in
+log-time order; a chunk that cannot be read (CRC mismatch, bad compression) is skipped with a
+warning that says how many messages it held. Full verification of every chunk is
+:func:`vbi_ros.bag.scan.scan_file` (``vbi-ros info --verify``).
 """
 
 from __future__ import annotations
@@ -12,7 +16,9 @@ import heapq
 import io
 import os
 import re
+import stat
 import struct
+import zlib
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,7 +31,14 @@ from mcap.data_stream import ReadDataStream
 from mcap.stream_reader import breakup_chunk
 from mcap.summary import Summary
 
-from vbi_ros.bag.errors import BagCorruptError, BagError
+from vbi_ros.bag.errors import (
+    BagCorruptError,
+    BagDamagedError,
+    BagError,
+    BagMetadataError,
+    one_line,
+    show,
+)
 from vbi_ros.bag.metadata import METADATA_FILENAME, BagMetadata, read_metadata
 from vbi_ros.bag.qos import QosProfile, parse_profiles
 
@@ -71,32 +84,95 @@ def _sort_key(path: Path) -> tuple[int, str]:
     return (int(match.group(1)) if match else 0, path.name)
 
 
+def _is_inside(path: Path, root: Path) -> bool:
+    real = os.path.realpath(path)
+    top = os.path.realpath(root)
+    return real == top or real.startswith(top.rstrip(os.sep) + os.sep)
+
+
+def member(folder: Path, name: str, source: str = "metadata.yaml") -> Path:
+    """``folder/name`` if ``name`` is a plain relative path that stays inside ``folder`` (also
+    through symlinks); raises :class:`BagMetadataError` otherwise. Nothing is opened."""
+    where = f"{folder / METADATA_FILENAME}" if source == "metadata.yaml" else str(folder)
+    if not name or "\x00" in name:
+        raise BagMetadataError(f"{where}: file path {show(name)} is not a file name")
+    if os.path.isabs(name) or name.startswith("~"):
+        raise BagMetadataError(
+            f"{where}: file path {show(name)} is absolute; a bag lists files relative to its "
+            "folder - refusing to open it"
+        )
+    parts = Path(name).parts
+    if ".." in parts:
+        raise BagMetadataError(
+            f"{where}: file path {show(name)} leads out of the bag folder - refusing to open it"
+        )
+    candidate = folder / name
+    if not _is_inside(candidate, folder):
+        raise BagMetadataError(
+            f"{where}: {show(name)} is a symlink to {show(os.path.realpath(candidate), 80)}, "
+            "outside the bag folder - refusing to open it"
+        )
+    return candidate
+
+
+def _regular(path: Path) -> bool:
+    try:
+        return stat.S_ISREG(os.stat(path).st_mode)
+    except OSError:
+        return False
+
+
 def resolve_files(path: Path) -> tuple[list[Path], BagMetadata | None]:
     """The storage files of a bag and its ``metadata.yaml`` (if any)."""
     if not path.exists():
         raise BagError(f"{path}: no such bag (expected a bag folder or an .mcap file)")
-    if path.is_file():
+    if not path.is_dir():
         if path.name == METADATA_FILENAME:
             return resolve_files(path.parent)
+        if not _regular(path):
+            raise BagError(f"{path}: not a regular file (expected a bag folder or an .mcap file)")
         return [path], None
     metadata: BagMetadata | None = None
-    if (path / METADATA_FILENAME).is_file():
+    meta_path = path / METADATA_FILENAME
+    if os.path.lexists(meta_path):
+        member(path, METADATA_FILENAME, "folder")
         metadata = read_metadata(path)
         if metadata.storage_identifier and metadata.storage_identifier != "mcap":
             raise BagError(
-                f"{path}: storage '{metadata.storage_identifier}' is not supported (only mcap)"
+                f"{path}: storage {show(metadata.storage_identifier)} is not supported (only mcap)"
             )
         if metadata.compression_format:
             raise BagError(
-                f"{path}: rosbag2 file compression '{metadata.compression_format}' "
+                f"{path}: rosbag2 file compression {show(metadata.compression_format)} "
                 "is not supported (MCAP chunk compression is)"
             )
-        files = [path / p for p in metadata.relative_file_paths]
-        missing = [str(f) for f in files if not f.is_file()]
+        files = [member(path, p) for p in metadata.relative_file_paths]
+        if not files:
+            raise BagMetadataError(
+                f"{meta_path}: lists no storage files (relative_file_paths, files) - "
+                f"`vbi-ros bag recover {path}` rebuilds metadata.yaml from the .mcap files"
+            )
+        seen: set[str] = set()
+        for f in files:
+            key = os.path.realpath(f)
+            if key in seen:
+                raise BagMetadataError(f"{meta_path}: lists {show(f.name)} twice")
+            seen.add(key)
+        missing = [f.name for f in files if not _regular(f)]
         if missing:
-            raise BagError(f"{path}: files listed in metadata.yaml are missing: {', '.join(missing)}")
+            listed = ", ".join(show(m, 40) for m in missing[:5])
+            more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
+            raise BagError(
+                f"{path}: files listed in metadata.yaml are missing or not regular files: "
+                f"{listed}{more} - `vbi-ros bag recover {path}` rebuilds metadata.yaml from the "
+                ".mcap files present"
+            )
     else:
         files = sorted(path.glob("*.mcap"), key=_sort_key)
+        for f in files:
+            member(path, f.name, "folder")
+            if not _regular(f):
+                raise BagError(f"{f}: not a regular file")
     if not files:
         raise BagError(f"{path}: no .mcap file in this folder")
     return files, metadata
@@ -108,7 +184,12 @@ def check_complete(path: Path, stream: IO[bytes]) -> int:
     size = stream.tell()
     stream.seek(0)
     head = stream.read(8)
+    if size == 0:
+        raise BagError(f"{path}: empty file (0 bytes), not an MCAP bag")
     if head != MAGIC:
+        stream.seek(max(size - 8, 0))
+        if size >= 16 and stream.read(8) == MAGIC:
+            raise BagDamagedError(path, "the leading MCAP magic is damaged (bad magic)")
         raise BagError(f"{path}: not an MCAP file (bad magic)")
     if size < 8 + 9 + 8 + 8 + 8:
         raise BagCorruptError(path, "file is truncated (no footer)")
@@ -118,26 +199,66 @@ def check_complete(path: Path, stream: IO[bytes]) -> int:
     return size
 
 
+def _check_summary(path: Path, stream: IO[bytes], size: int, summary: Summary) -> None:
+    """Cheap consistency checks of a summary (no chunk is read): its CRC, and that every chunk
+    index entry points at a chunk record of the listed length inside the data section."""
+    stream.seek(size - 8 - 29)
+    footer = stream.read(29)
+    if len(footer) != 29 or footer[0] != 0x02:
+        raise BagCorruptError(path, "no footer record")
+    summary_start, _offsets, crc = struct.unpack_from("<QQI", footer, 9)
+    if not 8 < summary_start <= size - 8 - 29:
+        raise BagDamagedError(path, f"the footer is damaged (summary start {summary_start})")
+    if crc:
+        stream.seek(summary_start)
+        data = stream.read(size - 8 - 4 - summary_start)
+        if zlib.crc32(data) != crc:
+            raise BagDamagedError(path, "the summary section fails its CRC check")
+    for index in summary.chunk_indexes:
+        start, length = index.chunk_start_offset, index.chunk_length
+        if start < 8 or length < 9 or start + length > summary_start:
+            raise BagDamagedError(path, f"the chunk index points outside the data (offset {start})")
+        stream.seek(start)
+        head = stream.read(9)
+        if len(head) != 9 or head[0] != 0x06 or struct.unpack_from("<Q", head, 1)[0] != length - 9:
+            raise BagDamagedError(path, f"no chunk of the indexed length at offset {start}")
+    stats = summary.statistics
+    if stats is not None and stats.message_count and stats.message_start_time > stats.message_end_time:
+        raise BagDamagedError(path, "the statistics record is damaged (start after end)")
+
+
 def _open_file(path: Path) -> _File:
     try:
         stream = open(path, "rb")
     except OSError as exc:
         raise BagError(f"{path}: cannot open: {exc.strerror or exc}") from exc
     try:
+        if not stat.S_ISREG(os.fstat(stream.fileno()).st_mode):
+            raise BagError(f"{path}: not a regular file")
         size = check_complete(path, stream)
         stream.seek(0)
         reader = SeekingReader(stream)
         summary = reader.get_summary()
         if summary is None:
             raise BagCorruptError(path, "file has no summary section")
-        metadata = list(reader.iter_metadata())
+        _check_summary(path, stream, size, summary)
+        stream.seek(0)
+        try:
+            metadata = list(reader.iter_metadata())
+        except Exception as exc:  # noqa: BLE001 - any decoding failure of a damaged record
+            raise BagDamagedError(path, f"a metadata record is unreadable ({_reason(exc)})") from exc
     except BagError:
         stream.close()
         raise
-    except (McapError, ValueError, struct.error, EOFError, OSError) as exc:
+    except Exception as exc:  # noqa: BLE001 - any decoding failure of a damaged summary
         stream.close()
-        raise BagCorruptError(path, f"unreadable summary ({type(exc).__name__}: {exc})") from exc
+        raise BagCorruptError(path, f"unreadable summary ({_reason(exc)})") from exc
     return _File(path, stream, summary, size, metadata)
+
+
+def _reason(exc: BaseException) -> str:
+    text = one_line(exc, 120)
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 class BagReader:
@@ -154,11 +275,14 @@ class BagReader:
             self.close()
             if Path(exc.path) == self.path:
                 raise
-            raise BagCorruptError(self.path, f"{Path(exc.path).name}: {exc.reason}") from exc
+            raise type(exc)(self.path, f"{Path(exc.path).name}: {exc.reason}") from exc
         except BaseException:
             self.close()
             raise
         self._topics = self._collect_topics()
+        self.damaged_chunks = 0  #: chunks skipped by :meth:`messages` so far
+        self.skipped_messages = 0  #: messages of those chunks (where their index says)
+        self._warned: set[tuple[int, int]] = set()
 
     def __enter__(self) -> BagReader:
         return self
@@ -252,12 +376,42 @@ class BagReader:
                 out.setdefault(record.name, dict(record.metadata))
         return out
 
-    def attachments(self) -> list[Attachment]:
-        """Attachments of the first file that has any (scenario text, ...)."""
+    @property
+    def attachment_names(self) -> list[str]:
+        """Names of the attachments of the first file that has any (from the summary)."""
         for item in self._files:
             if item.summary.attachment_indexes:
-                item.stream.seek(0)
-                return list(SeekingReader(item.stream).iter_attachments())
+                return [a.name for a in item.summary.attachment_indexes]
+        return []
+
+    def attachments(self, warn: Warn | None = None) -> list[Attachment]:
+        """Attachments of the first file that has any (scenario text, ...); a damaged one
+        (unreadable, CRC mismatch) is left out with a warning."""
+        for item in self._files:
+            if not item.summary.attachment_indexes:
+                continue
+            out: list[Attachment] = []
+            for index in item.summary.attachment_indexes:
+                try:
+                    item.stream.seek(index.offset)
+                    head = item.stream.read(9)
+                    if len(head) != 9 or head[0] != 0x09:
+                        raise ValueError("no attachment record at its offset")
+                    (length,) = struct.unpack_from("<Q", head, 1)
+                    if length + 9 != index.length:
+                        raise ValueError("record length does not match the index")
+                    body = item.stream.read(length)
+                    attachment = Attachment.read(ReadDataStream(io.BytesIO(body)))
+                    (crc,) = struct.unpack_from("<I", body, len(body) - 4)
+                    if crc and zlib.crc32(body[:-4]) != crc:
+                        raise ValueError("CRC mismatch")
+                except Exception as exc:  # noqa: BLE001 - a damaged attachment is skipped
+                    if warn is not None:
+                        warn(f"{item.path.name}: attachment {show(index.name)} at offset "
+                             f"{index.offset} is unreadable ({_reason(exc)}); skipped")
+                    continue
+                out.append(attachment)
+            return out
         return []
 
     # -- messages ---------------------------------------------------------------------------
@@ -300,6 +454,26 @@ class BagReader:
             if heap:
                 yield heapq.heappop(heap)[3]
 
+    @staticmethod
+    def _indexed_messages(item: _File, index: ChunkIndex) -> int | None:
+        """How many messages a chunk holds, from its message index records (None: unknown)."""
+        if not index.message_index_offsets:
+            return None
+        total = 0
+        try:
+            for offset in index.message_index_offsets.values():
+                item.stream.seek(offset)
+                head = item.stream.read(9 + 2 + 4)
+                if len(head) != 15 or head[0] != 0x07:
+                    return None
+                length, _channel, size = struct.unpack_from("<QHI", head, 1)
+                if size % 16 or size + 6 != length:
+                    return None
+                total += size // 16
+        except (OSError, struct.error, ValueError):
+            return None
+        return total
+
     def _read_chunk(
         self,
         file_no: int,
@@ -315,9 +489,19 @@ class BagReader:
             chunk = Chunk.read(ReadDataStream(item.stream))
             records = breakup_chunk(chunk, validate_crc=True)
         except Exception as exc:  # noqa: BLE001 - any decoding failure skips only this chunk
+            key = (file_no, index.chunk_start_offset)
+            if key in self._warned:
+                return []  # said once per chunk (a second pass, a loop)
+            self._warned.add(key)
+            count = self._indexed_messages(item, index)
+            what = f"its {count} messages" if count is not None else "its messages (number unknown)"
+            if count is not None:
+                self.skipped_messages += count
+            self.damaged_chunks += 1
             warn(
                 f"{item.path.name}: chunk at offset {index.chunk_start_offset} is unreadable "
-                f"({type(exc).__name__}: {exc}); skipping its messages"
+                f"({_reason(exc)}); skipped {what} - `vbi-ros bag recover` saves the rest of "
+                "the bag"
             )
             return []
         out: list[BagMessage] = []
