@@ -197,9 +197,11 @@ def convert_bag(
     from vbi_ros.viz.bag_source import load
 
     warnings: list[str] = []
-    result = load(source, sensors=sensors, warn=warnings.append)  # validate before the output
-    for text in warnings:
-        print(f"vbi-ros rerun: warning: {text}", file=sys.stderr)
+    try:
+        result = load(source, sensors=sensors, warn=warnings.append)  # validate before the output
+    finally:  # also when the bag is rejected: the warnings may say why (damaged chunks)
+        for text in warnings:
+            print(f"vbi-ros rerun: warning: {text}", file=sys.stderr)
 
     from vbi_ros.viz import rerun_log, scene
     from vbi_ros.viz.blueprint import build_blueprint

@@ -105,8 +105,8 @@ def _message_classes() -> dict[str, type]:
     return {IMU_TYPE: Imu, TRAJECTORY_TYPE: JointTrajectory, STRING_TYPE: String, MARKERS_TYPE: MarkerArray}
 
 
-def _scenario_text(reader: BagReader) -> str:
-    for att in reader.attachments():
+def _scenario_text(reader: BagReader, warn: Warn | None = None) -> str:
+    for att in reader.attachments(warn):
         if att.name.lower().endswith((".yaml", ".yml")) or "yaml" in att.media_type:
             return bytes(att.data).decode("utf-8", "replace")
     return ""
@@ -150,7 +150,7 @@ def load(path: str | Path, *, sensors: str | Path | None = None, warn: Warn | No
     classes = _message_classes()
     with BagReader(bag) as reader:
         topics = {t.name: t for t in reader.topics}
-        scenario_yaml = _scenario_text(reader)
+        scenario_yaml = _scenario_text(reader, warn)
         version = reader.metadata_records().get("vbi_ros", {}).get("vbi_ros_version", "")
         epoch = bag_epoch_ns(reader)  # stamps are epoch + sim time: work in sim time
         missing: list[str] = []
@@ -161,9 +161,22 @@ def load(path: str | Path, *, sensors: str | Path | None = None, warn: Warn | No
         if not has_markers and scen_length is None:
             missing.append(f"bridge geometry ({layout.markers} ({MARKERS_TYPE}) or a scenario attachment)")
         infos: dict[str, VehicleInfo] = {}
+        undecodable: dict[str, int] = {}
+
+        def decode(m: Any, cls: type) -> Any:
+            """The message, or None (counted) if its bytes do not decode."""
+            try:
+                return deserialize_message(m.data, cls)
+            except Exception:  # noqa: BLE001 - malformed bytes: skip this message
+                undecodable[m.topic] = undecodable.get(m.topic, 0) + 1
+                return None
+
         if has_list:
             for m in reader.messages([layout.vehicle_list], warn=warn):
-                info = ros_decode.vehicle_info(deserialize_message(m.data, classes[STRING_TYPE]).data)
+                decoded = decode(m, classes[STRING_TYPE])
+                if decoded is None:
+                    continue
+                info = ros_decode.vehicle_info(decoded.data)
                 infos.setdefault(info.name, info)
             for name in infos:
                 _expect(topics, layout.vehicle_state(name), TRAJECTORY_TYPE, missing)
@@ -189,17 +202,26 @@ def load(path: str | Path, *, sensors: str | Path | None = None, warn: Warn | No
             kind = kinds[m.topic]
             if kind == MARKERS_TYPE:
                 if node_x is None:
-                    node_x = ros_decode.marker_node_x(deserialize_message(m.data, classes[MARKERS_TYPE]))
+                    markers = decode(m, classes[MARKERS_TYPE])
+                    node_x = ros_decode.marker_node_x(markers) if markers is not None else None
                 continue
-            msg: Any = deserialize_message(m.data, classes[kind])
+            msg: Any = decode(m, classes[kind])
+            if msg is None:
+                continue
+            try:
+                if kind == IMU_TYPE:
+                    stamp, az, q = ros_decode.imu_sample(msg)
+                    sample = (np.array([stamp - epoch], dtype=np.int64), np.array([[az, q]]))
+                    acc[m.topic].add(("accel_z", "pitch_rate"), *sample)
+                else:
+                    names, t_msg, v_msg = ros_decode.trajectory_arrays(msg)
+                    acc[m.topic].add(names, t_msg - epoch, v_msg)
+            except (ValueError, TypeError, IndexError, KeyError, OverflowError):
+                undecodable[m.topic] = undecodable.get(m.topic, 0) + 1  # inconsistent content
+                continue
             n_messages += 1
-            if kind == IMU_TYPE:
-                stamp, az, q = ros_decode.imu_sample(msg)
-                acc[m.topic].add(("accel_z", "pitch_rate"), np.array([stamp - epoch], dtype=np.int64),
-                                 np.array([[az, q]]))
-            else:
-                names, t_msg, v_msg = ros_decode.trajectory_arrays(msg)
-                acc[m.topic].add(names, t_msg - epoch, v_msg)
+        for topic, count in sorted(undecodable.items()):
+            warn(f"{bag}: {count} message(s) on {topic} could not be decoded; skipped")
 
     beam, notes = _beam(bag, acc[layout.deflection], node_x, scen_length, scen_supports)
     x_range = (float(beam.x[0]), float(beam.x[-1]))
