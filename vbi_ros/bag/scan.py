@@ -741,7 +741,9 @@ class _Scanner:
         if scan.data_end_offset is not None and scan.data_end_crc:
             if zlib.crc32(self.view[: scan.data_end_offset]) != scan.data_end_crc:
                 scan.add(Damage(0, scan.data_end_offset, "data section",
-                                "data section CRC mismatch", data=False))
+                                "data section CRC mismatch: a record outside the chunks (the "
+                                "header, a metadata record) is damaged; the chunks check out",
+                                data=False))
         self.summary(footer_at)
         self.orphans()
 

@@ -269,6 +269,7 @@ class BagWriter:
             raw,  # type: ignore[arg-type]
             chunk_size=self.options.chunk_size,
             compression=self.options.compression.to_mcap(),
+            enable_data_crcs=True,  # DataEnd CRC: damage outside the chunks is detectable too
         )
         state = _FileState(path, raw, writer, {}, {})
         try:
