@@ -1,4 +1,4 @@
-"""Numba kernel of the fast path: many coupled Newmark steps in one compiled call.
+"""Kernel of the fast path: many coupled Newmark steps in one compiled call.
 
 It solves exactly the equations of :class:`~vbi_ros.core.step_solvers.ReferenceSolver`
 (see the docstring of :mod:`vbi_ros.core.step_solvers`), condensed onto the beam:
@@ -18,133 +18,446 @@ Vectors over the beam's free DOFs carry one extra slot (index n_free) for the fi
 the contact rows; it is kept at zero. Matrices over the vehicle DOFs are block diagonal,
 the blocks given by ``veh_off``; ``wheel_veh`` is the vehicle of each wheel and ``rows``
 (W × n_v) the wheel rows in global vehicle columns.
+
+Implementation. The kernel is C (``_kernel.c``, plain C99, the algorithm and loop order of
+the numba kernel :mod:`vbi_ros.core._kernel_numba` line for line), compiled ahead of time
+when the package is installed (``setup.py``: ``pip install``, ``./setup.sh``,
+``colcon build``) into the shared library ``_kernel_c.so`` (``_kernel_c.dll`` on Windows)
+next to this file, and called through :mod:`ctypes`: no JIT, nothing to compile or load at
+use time. Every array is checked before the call (see :func:`advance_coupled`): inputs are
+converted to C-contiguous float64 / int64 / bool if needed, arrays changed in place must
+already be such (a :class:`TypeError` or :class:`ValueError` otherwise), shapes must agree
+and index arrays must stay in range, so the library never gets a wrong pointer. The constant
+data of a solver is checked once (:class:`BeamData`, :class:`VehicleData`,
+:func:`advance_batch`, as :class:`~vbi_ros.core.step_solvers.FastSolver` does), so that a
+call of a few steps costs little more than the steps. The C calls release the GIL (ctypes):
+other Python threads run meanwhile.
+
+Fallback. When the library is missing (a source checkout without a build), does not load,
+or is stale (built from another ``_kernel.c`` than the one next to this file, or another
+interface version), the numba kernel is used instead: numba is imported on the first call
+only, and a warning is logged once (numba compiles the kernels on first use, about 30 s,
+then caches them in ``__pycache__``). Environment variable ``VBI_ROS_KERNEL``: ``c``
+(require the library: an :class:`ImportError` at the first call if it cannot be used),
+``numba`` (always the numba kernel), unset or ``auto`` (the library if usable, else numba).
+:func:`backend` tells which one runs.
 """
 
 from __future__ import annotations
 
+import ctypes
+import hashlib
+import logging
+import os
+import sys
+import threading
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 
+log = logging.getLogger(__name__)
 
-@njit(cache=True, fastmath={"contract"})
-def band_solve(fwd: FloatArray, bwd: FloatArray, inv_d2: FloatArray,
-               b: FloatArray) -> None:  # pragma: no cover - compiled
+HERE = Path(__file__).resolve().parent
+SOURCE = HERE / "_kernel.c"
+LIBRARY = HERE / ("_kernel_c.dll" if sys.platform == "win32" else "_kernel_c.so")
+"""The compiled library (``setup.py`` builds it under this name)."""
+
+ABI_VERSION = 1
+"""``VBI_KERNEL_ABI`` of ``_kernel.c`` this wrapper is written for."""
+
+ENV = "VBI_ROS_KERNEL"
+
+_F64 = np.dtype(np.float64)
+_I64 = np.dtype(np.int64)
+_BOOL = np.dtype(np.bool_)
+_PD = ctypes.POINTER(ctypes.c_double)
+_PI = ctypes.POINTER(ctypes.c_int64)
+_PB = ctypes.POINTER(ctypes.c_ubyte)
+_I = ctypes.c_int64
+_ELEMENT = {_F64: ctypes.c_double, _I64: ctypes.c_int64, _BOOL: ctypes.c_ubyte}
+_KINDS = {_F64: "fiu", _I64: "iu", _BOOL: "b"}  # dtypes converted without loss of meaning
+
+
+# ---------------------------------------------------------------------------------------
+# Loading
+
+
+def source_sha256(path: Path = SOURCE) -> str | None:
+    """SHA-256 of the C source (``None`` if it is not there, as in a wheel without it)."""
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
+def _open_library() -> tuple[ctypes.CDLL | None, str]:
+    """The C library with its functions declared, or ``None`` and why not."""
+    if not LIBRARY.is_file():
+        return None, f"{LIBRARY.name} is not built"
+    try:
+        lib = ctypes.CDLL(str(LIBRARY))
+    except OSError as exc:
+        return None, f"{LIBRARY.name} does not load ({exc})"
+    try:
+        lib.vbi_kernel_abi.restype = ctypes.c_int64
+        lib.vbi_kernel_abi.argtypes = []
+        lib.vbi_kernel_source_sha256.restype = ctypes.c_char_p
+        lib.vbi_kernel_source_sha256.argtypes = []
+        abi = int(lib.vbi_kernel_abi())
+        built_from = lib.vbi_kernel_source_sha256().decode("ascii", "replace")
+    except AttributeError as exc:
+        return None, f"{LIBRARY.name} is not this package's kernel ({exc})"
+    if abi != ABI_VERSION:
+        return None, f"{LIBRARY.name} has interface {abi}, this package needs {ABI_VERSION} (stale build)"
+    current = source_sha256()
+    if current is not None and built_from != current:
+        return None, f"{LIBRARY.name} was built from another {SOURCE.name} (stale build)"
+    sigs: dict[str, tuple[Any, list[Any]]] = {
+        "vbi_band_solve_fused": (ctypes.c_int, []),
+        "vbi_band_solve": (None, [_PD, _PD, _PD, _I, _I, _PD]),
+        "vbi_band_solve_separate": (None, [_PD, _PD, _PD, _I, _I, _PD]),
+        "vbi_band_solve_rows": (None, [_PD, _PD, _PD, _I, _I, _PD, _I, _I]),
+        "vbi_band_matvec2": (None, [_PD, _PD, _PD, _PD, _PD, _I, _I]),
+        "vbi_dense_solve": (None, [_PD, _I, _PD, _I]),
+        "vbi_advance_coupled": (ctypes.c_int64, [
+            _I, _I, _I, _I, _I, _I, _I,
+            _PD, _PD, _PD, _PD, _PD, _PD,
+            _PI, _PI, _PD, _PD, _PD, _PD,
+            _PD, _PD, _PD, _PD,
+            _PB, _PI, _PD, _PD, _PD, _PD, _PD,
+            _PD, ctypes.c_int, ctypes.c_int,
+            _PD, _PD, _PD, _PD, _PD, _PD,
+            _PD, _PD, _PD, _PD, _PD, _PD, _PD]),
+    }
+    for name, (restype, argtypes) in sigs.items():
+        fn = getattr(lib, name)
+        fn.restype = restype
+        fn.argtypes = argtypes
+    return lib, ""
+
+
+_mode = os.environ.get(ENV, "auto").strip().lower() or "auto"
+if _mode not in ("auto", "c", "numba"):
+    log.warning("%s=%r is not one of auto, c, numba: using auto", ENV, _mode)
+    _mode = "auto"
+if _mode == "numba":
+    _LIB, _WHY = None, f"{ENV}=numba"
+else:
+    _LIB, _WHY = _open_library()
+
+_numba: ModuleType | None = None
+_numba_lock = threading.Lock()
+
+
+def backend() -> str:
+    """``"c"`` (the compiled library) or ``"numba"`` (the JIT fallback)."""
+    return "c" if _LIB is not None else "numba"
+
+
+def band_solve_fused() -> bool:
+    """Whether the C kernel's banded solve fuses its multiply-subtracts on this CPU (as the
+    numba kernel's ``fastmath={"contract"}`` does where the CPU has FMA); ``False`` for numba
+    here, which decides that itself."""
+    return bool(_LIB.vbi_band_solve_fused()) if _LIB is not None else False
+
+
+def _fallback() -> ModuleType:
+    """The numba kernel, imported on first use (logged once)."""
+    global _numba
+    if _numba is None:
+        with _numba_lock:
+            if _numba is None:
+                if _mode == "c":
+                    raise ImportError(f"{ENV}=c but the C kernel cannot be used: {_WHY}; "
+                                      "build it with ./setup.sh or `pip install -e .`")
+                log.warning("C kernel not used (%s): falling back to the numba kernel, which "
+                            "compiles on first use (about 30 s, cached afterwards); "
+                            "./setup.sh or `pip install -e .` builds the C kernel", _WHY)
+                from vbi_ros.core import _kernel_numba
+                _numba = _kernel_numba
+    return _numba
+
+
+# ---------------------------------------------------------------------------------------
+# Argument checks
+
+
+def _convert(a: Any, dtype: np.dtype[Any], name: str) -> NDArray[Any]:
+    arr = np.asarray(a)
+    if arr.dtype.kind not in _KINDS[dtype]:
+        raise TypeError(f"kernel: {name} must be {dtype} (or convertible without loss), got {arr.dtype}")
+    arr = np.ascontiguousarray(arr, dtype=dtype)
+    if not arr.flags.writeable:  # ctypes takes writeable buffers only
+        arr = arr.copy()
+    return arr
+
+
+def _arg(a: Any, dtype: np.dtype[Any], name: str, shape: tuple[int, ...] | int) -> NDArray[Any]:
+    """An input: converted to a C-contiguous ``dtype`` array if needed (a copy then); shape
+    checked (``shape`` an int: only the number of dimensions)."""
+    if type(a) is np.ndarray and a.dtype == dtype and a.flags.c_contiguous and a.flags.writeable:
+        arr = a
+    else:
+        arr = _convert(a, dtype, name)
+    if isinstance(shape, int):
+        if arr.ndim != shape:
+            raise ValueError(f"kernel: {name} must have {shape} dimensions, got shape {arr.shape}")
+    elif arr.shape != shape:
+        raise ValueError(f"kernel: {name} has shape {arr.shape}, expected {shape}")
+    return arr
+
+
+def _inout(a: Any, dtype: np.dtype[Any], name: str, shape: tuple[int, ...] | int) -> NDArray[Any]:
+    """An array the kernel writes: it must already be a C-contiguous, writeable ``dtype``
+    ndarray (a converted copy would not receive the result)."""
+    if not isinstance(a, np.ndarray):
+        raise TypeError(f"kernel: {name} is written in place and must be a numpy array, got {type(a).__name__}")
+    if a.dtype != dtype:
+        raise TypeError(f"kernel: {name} is written in place and must be {dtype}, got {a.dtype}")
+    if not a.flags.c_contiguous:
+        raise ValueError(f"kernel: {name} is written in place and must be C-contiguous")
+    if not a.flags.writeable:
+        raise ValueError(f"kernel: {name} is written in place and must be writeable")
+    if isinstance(shape, int):
+        if a.ndim != shape:
+            raise ValueError(f"kernel: {name} must have {shape} dimensions, got shape {a.shape}")
+    elif a.shape != shape:
+        raise ValueError(f"kernel: {name} has shape {a.shape}, expected {shape}")
+    return a
+
+
+def _ptr(a: NDArray[Any]) -> Any:
+    """The data pointer of a checked array for ctypes (``None`` for an empty array: the
+    kernel never reads one). The ctypes object keeps the array alive and holds a buffer
+    export on it, so that the array cannot be resized (moved) while it exists."""
+    if a.size == 0:
+        return None
+    return _ELEMENT[a.dtype].from_buffer(a)
+
+
+def _fast(a: Any, dtype: np.dtype[Any], name: str, shape: tuple[int, ...], inout: bool) -> Any:
+    """:func:`_ptr` of :func:`_arg` / :func:`_inout` for the C library, with a fast path for
+    the usual case (exact dtype and shape: ``from_buffer`` itself refuses a buffer that is
+    not C-contiguous or not writeable)."""
+    try:
+        if a.dtype is dtype and a.shape == shape:
+            return _ELEMENT[dtype].from_buffer(a)
+    except (AttributeError, TypeError, ValueError, BufferError):
+        pass
+    return _ptr((_inout if inout else _arg)(a, dtype, name, shape))
+
+
+def _check_band(fwd: Any, bwd: Any, inv_d2: Any) -> tuple[FloatArray, FloatArray, FloatArray, int, int]:
+    fwd = _arg(fwd, _F64, "fwd", 2)
+    n, p = fwd.shape
+    bwd = _arg(bwd, _F64, "bwd", (n, p))
+    inv_d2 = _arg(inv_d2, _F64, "inv_d2", (n,))
+    return fwd, bwd, inv_d2, n, p
+
+
+def _check_indices(veh_off: IntArray, wheel_veh: IntArray, dofs: IntArray, nv: int, nb: int) -> None:
+    """The index values the numba kernel relies on (the C kernel checks them itself)."""
+    n_veh = veh_off.size - 1
+    if veh_off[0] < 0 or (n_veh and (np.any(np.diff(veh_off) < 0) or veh_off[-1] > nv)):
+        raise ValueError(f"kernel: veh_off must be non-decreasing in [0, {nv}]")
+    if wheel_veh.size and (wheel_veh.min() < 0 or wheel_veh.max() >= n_veh):
+        raise ValueError(f"kernel: wheel_veh must be vehicle indices in [0, {n_veh})")
+    if dofs.size and (dofs.min() < 0 or dofs.max() > nb):
+        raise ValueError(f"kernel: dofs must be free-DOF indices in [0, {nb}]")
+
+
+_C_ERRORS = {
+    -2: (MemoryError, "the C kernel could not allocate its work space"),
+    -3: (ValueError, "veh_off must be non-decreasing in [0, n_v]"),
+    -4: (ValueError, "wheel_veh must be vehicle indices in [0, vehicles)"),
+    -5: (ValueError, "dofs must be free-DOF indices in [0, n_free]"),
+}
+
+
+# ---------------------------------------------------------------------------------------
+# Kernels
+
+
+def band_solve(fwd: FloatArray, bwd: FloatArray, inv_d2: FloatArray, b: FloatArray) -> None:
     """Solve A x = b in place on ``b[:n]`` for A = ŨᵀD²Ũ (Ũ unit upper triangular, band p).
 
     ``fwd[j, k] = Ũ[j − p + k, j]`` (column j above the diagonal), ``bwd[i, k] = Ũ[i, i + 1 + k]``
-    (row i right of the diagonal), both zero where the index leaves the matrix;
-    ``inv_d2 = 1/D²``. The nearest neighbour's term is subtracted last, so each row adds one
-    multiply-subtract to the dependency chain; for p = 3 (the beam's band) the last three
-    values are kept in registers.
+    (row i right of the diagonal), both (n, p) and zero where the index leaves the matrix;
+    ``inv_d2 = 1/D²``. ``b`` (at least n values) is changed in place.
     """
-    n, p = fwd.shape
-    if p == 3:
-        z1 = z2 = z3 = 0.0  # values of rows j − 1, j − 2, j − 3
-        for j in range(n):
-            t = b[j] - fwd[j, 0] * z3 - fwd[j, 1] * z2
-            t -= fwd[j, 2] * z1
-            z3, z2, z1 = z2, z1, t
-            b[j] = t * inv_d2[j]
-        z1 = z2 = z3 = 0.0  # rows i + 1, i + 2, i + 3
-        for i in range(n - 1, -1, -1):
-            t = b[i] - bwd[i, 2] * z3 - bwd[i, 1] * z2
-            t -= bwd[i, 0] * z1
-            z3, z2, z1 = z2, z1, t
-            b[i] = t
+    fwd, bwd, inv_d2, n, p = _check_band(fwd, bwd, inv_d2)
+    b = _inout(b, _F64, "b", 1)
+    if b.size < n:
+        raise ValueError(f"kernel: b has {b.size} values, the factor needs {n}")
+    if _LIB is None:
+        _fallback().band_solve(fwd, bwd, inv_d2, b)
         return
-    for j in range(n):
-        t = b[j]
-        for k in range(max(0, p - j), p):
-            t -= fwd[j, k] * b[j - p + k]
-        b[j] = t
-    for i in range(n):
-        b[i] *= inv_d2[i]
-    for i in range(n - 1, -1, -1):
-        t = b[i]
-        for k in range(min(p, n - 1 - i) - 1, -1, -1):
-            t -= bwd[i, k] * b[i + 1 + k]
-        b[i] = t
+    _LIB.vbi_band_solve(_ptr(fwd), _ptr(bwd), _ptr(inv_d2), n, p, _ptr(b))
 
 
-@njit(cache=True)
-def band_solve_rows(fwd: FloatArray, bwd: FloatArray, inv_d2: FloatArray,
-                    b: FloatArray) -> None:  # pragma: no cover - compiled
-    """:func:`band_solve` on every row of ``b`` (n_cases, n), in place."""
-    for r in range(b.shape[0]):
-        band_solve(fwd, bwd, inv_d2, b[r])
+def band_solve_rows(fwd: FloatArray, bwd: FloatArray, inv_d2: FloatArray, b: FloatArray) -> None:
+    """:func:`band_solve` on every row of ``b`` (n_cases, ≥ n), in place."""
+    fwd, bwd, inv_d2, n, p = _check_band(fwd, bwd, inv_d2)
+    b = _inout(b, _F64, "b", 2)
+    if b.shape[1] < n and b.shape[0] > 0:
+        raise ValueError(f"kernel: b has rows of {b.shape[1]} values, the factor needs {n}")
+    if _LIB is None:
+        _fallback().band_solve_rows(fwd, bwd, inv_d2, b)
+        return
+    _LIB.vbi_band_solve_rows(_ptr(fwd), _ptr(bwd), _ptr(inv_d2), n, p, _ptr(b), b.shape[0], b.shape[1])
 
 
-@njit(cache=True)
 def band_matvec2(m_diag: FloatArray, x: FloatArray, c_diag: FloatArray, z: FloatArray,
-                 y: FloatArray) -> None:  # pragma: no cover - compiled
+                 y: FloatArray) -> None:
     """y[:n] = M x + C z for symmetric banded M, C stored by diagonals,
-    ``m_diag[k, i] = M[i, i + k]`` (k ≤ p, i < n − k); each pass is a plain vector loop."""
+    ``m_diag[k, i] = M[i, i + k]`` (k ≤ p, i < n − k; both (p + 1, n)); ``y`` in place."""
+    m_diag = _arg(m_diag, _F64, "m_diag", 2)
     w, n = m_diag.shape
-    m0 = m_diag[0]
-    c0 = c_diag[0]
-    for i in range(n):
-        y[i] = m0[i] * x[i] + c0[i] * z[i]
-    for k in range(1, w):
-        mk = m_diag[k]
-        ck = c_diag[k]
-        for i in range(n - k):
-            y[i] += mk[i] * x[i + k] + ck[i] * z[i + k]
-        for i in range(n - k):
-            y[i + k] += mk[i] * x[i] + ck[i] * z[i]
+    if w < 1:
+        raise ValueError("kernel: m_diag needs at least the main diagonal")
+    c_diag = _arg(c_diag, _F64, "c_diag", (w, n))
+    x = _arg(x, _F64, "x", 1)
+    z = _arg(z, _F64, "z", 1)
+    y = _inout(y, _F64, "y", 1)
+    if min(x.size, z.size, y.size) < n:
+        raise ValueError(f"kernel: x, z and y need at least {n} values")
+    if _LIB is None:
+        _fallback().band_matvec2(m_diag, x, c_diag, z, y)
+        return
+    _LIB.vbi_band_matvec2(_ptr(m_diag), _ptr(x), _ptr(c_diag), _ptr(z), _ptr(y), w, n)
 
 
-@njit(cache=True)
-def dense_solve(a: FloatArray, b: FloatArray, m: int) -> None:  # pragma: no cover - compiled
-    """Solve a[:m, :m] x = b[:m] in place (Gaussian elimination, partial pivoting)."""
-    for c in range(m):
-        piv = c
-        big = abs(a[c, c])
-        for r in range(c + 1, m):
-            if abs(a[r, c]) > big:
-                big = abs(a[r, c])
-                piv = r
-        if piv != c:
-            for k in range(c, m):
-                tmp = a[c, k]
-                a[c, k] = a[piv, k]
-                a[piv, k] = tmp
-            tmp = b[c]
-            b[c] = b[piv]
-            b[piv] = tmp
-        inv = 1.0 / a[c, c]
-        for r in range(c + 1, m):
-            f = a[r, c] * inv
-            if f != 0.0:
-                for k in range(c + 1, m):
-                    a[r, k] -= f * a[c, k]
-                b[r] -= f * b[c]
-    for c in range(m - 1, -1, -1):
-        s = b[c]
-        for k in range(c + 1, m):
-            s -= a[c, k] * b[k]
-        b[c] = s / a[c, c]
+def dense_solve(a: FloatArray, b: FloatArray, m: int) -> None:
+    """Solve a[:m, :m] x = b[:m] in place (Gaussian elimination, partial pivoting); ``a``
+    is overwritten."""
+    a = _inout(a, _F64, "a", 2)
+    b = _inout(b, _F64, "b", 1)
+    m = int(m)
+    if m < 0 or a.shape[0] < m or a.shape[1] < m or b.size < m:
+        raise ValueError(f"kernel: m = {m} does not fit a {a.shape} and b {b.shape}")
+    if _LIB is None:
+        _fallback().dense_solve(a, b, m)
+        return
+    _LIB.vbi_dense_solve(_ptr(a), a.shape[1], _ptr(b), m)
 
 
-@njit(cache=True)
-def _block_matvec(mat: FloatArray, x: FloatArray, y: FloatArray, veh_off: IntArray,
-                  accumulate: bool) -> None:  # pragma: no cover - compiled
-    """y (+)= mat x for a block-diagonal ``mat`` with blocks ``veh_off``."""
-    for iv in range(veh_off.size - 1):
-        lo = veh_off[iv]
-        hi = veh_off[iv + 1]
-        for r in range(lo, hi):
-            s = 0.0
-            for c in range(lo, hi):
-                s += mat[r, c] * x[c]
-            y[r] = y[r] + s if accumulate else s
+class BeamData:
+    """The beam's constant data of :func:`advance_batch`, checked (and converted) once:
+    the banded factor ``fwd``, ``bwd``, ``inv_d2`` (see :func:`band_solve`), the diagonals
+    ``mass_d``, ``damp_d`` (see :func:`band_matvec2`), the dense A0⁻¹ ``a0_inv`` (nb, nb) or
+    an empty array for none, and the Newmark constants ``nm`` = (a0, ..., a7). The arrays are
+    used by reference (an input that had to be converted is a copy)."""
+
+    def __init__(self, fwd: FloatArray, bwd: FloatArray, inv_d2: FloatArray,
+                 mass_d: FloatArray, damp_d: FloatArray, a0_inv: FloatArray, nm: FloatArray) -> None:
+        fwd, bwd, inv_d2, nb, p = _check_band(fwd, bwd, inv_d2)
+        mass_d = _arg(mass_d, _F64, "mass_d", 2)
+        w_diag = mass_d.shape[0]
+        if mass_d.shape != (w_diag, nb) or w_diag < 1:
+            raise ValueError(f"kernel: mass_d has shape {mass_d.shape}, expected (p + 1, {nb})")
+        damp_d = _arg(damp_d, _F64, "damp_d", (w_diag, nb))
+        a0_inv = _arg(a0_inv, _F64, "a0_inv", 2)
+        self.dense = a0_inv.shape[0] == nb  # as the numba kernel decides
+        if a0_inv.shape != (nb, nb) and (self.dense or a0_inv.size):
+            raise ValueError(f"kernel: a0_inv has shape {a0_inv.shape}, expected ({nb}, {nb}) or empty")
+        nm = _arg(nm, _F64, "nm", (8,))
+        self.nb, self.p, self.w_diag = nb, p, w_diag
+        self.arrays = (fwd, bwd, inv_d2, mass_d, damp_d, a0_inv)
+        self.nm = nm
+        if _LIB is not None:
+            self.pointers = (*(_ptr(a) for a in self.arrays[:5]),
+                             _ptr(a0_inv) if self.dense else None)
+            self.nm_pointer = _ptr(nm)
 
 
-@njit(cache=True)
+class VehicleData:
+    """The vehicle set's constant data of :func:`advance_batch`, checked (and converted)
+    once: block offsets ``veh_off`` (vehicles + 1), the vehicle of each wheel ``wheel_veh``
+    (W,), wheel rows ``rows`` (W, n_v), block-diagonal A_vv⁻¹ ``av_inv``, M_v ``veh_mass``,
+    C_v ``veh_damp`` (n_v, n_v), tyre ``kt``, ``ct``, static loads ``p_static`` (W,) and
+    S = R A_vv⁻¹ Rᵀ ``s_all`` (W, W). The arrays are used by reference."""
+
+    def __init__(self, veh_off: IntArray, wheel_veh: IntArray, rows: FloatArray,
+                 av_inv: FloatArray, veh_mass: FloatArray, veh_damp: FloatArray,
+                 kt: FloatArray, ct: FloatArray, p_static: FloatArray, s_all: FloatArray) -> None:
+        kt = _arg(kt, _F64, "kt", 1)
+        n_w = kt.size
+        rows = _arg(rows, _F64, "rows", 2)
+        if rows.shape[0] != n_w:
+            raise ValueError(f"kernel: rows has shape {rows.shape}, expected ({n_w}, n_v)")
+        nv = rows.shape[1]
+        veh_off = _arg(veh_off, _I64, "veh_off", 1)
+        if veh_off.size < 1:
+            raise ValueError("kernel: veh_off needs at least one value")
+        self.arrays = (
+            veh_off, _arg(wheel_veh, _I64, "wheel_veh", (n_w,)), rows,
+            _arg(av_inv, _F64, "av_inv", (nv, nv)), _arg(veh_mass, _F64, "veh_mass", (nv, nv)),
+            _arg(veh_damp, _F64, "veh_damp", (nv, nv)), kt, _arg(ct, _F64, "ct", (n_w,)),
+            _arg(p_static, _F64, "p_static", (n_w,)), _arg(s_all, _F64, "s_all", (n_w, n_w)))
+        self.n_veh, self.nv, self.n_w = veh_off.size - 1, nv, n_w
+        if _LIB is not None:
+            self.pointers = tuple(_ptr(a) for a in self.arrays)
+
+
+def advance_batch(
+    beam: BeamData, vehicles: VehicleData,
+    on: BoolArray, dofs: IntArray, shape: FloatArray, slope: FloatArray,
+    h: FloatArray, hd: FloatArray, vs: FloatArray, include_slope: bool, interaction: bool,
+    u_b: FloatArray, v_b: FloatArray, a_b: FloatArray,
+    q: FloatArray, qd: FloatArray, qdd: FloatArray,
+    out_ub: FloatArray, out_vb: FloatArray, out_ab: FloatArray,
+    out_q: FloatArray, out_qd: FloatArray, out_qdd: FloatArray, out_f: FloatArray,
+) -> int:
+    """:func:`advance_coupled` with the constant data prepared once (:class:`BeamData`,
+    :class:`VehicleData`): the per-batch arrays only are checked at each call."""
+    nb, nv, n_w = beam.nb, vehicles.nv, vehicles.n_w
+    n = int(np.shape(on)[0]) if np.ndim(on) == 2 else -1
+    if n < 0:
+        raise ValueError(f"kernel: on must have 2 dimensions, got shape {np.shape(on)}")
+    sw, swj, sb, sv = (n, n_w), (n, n_w, 4), (n, nb), (n, nv)
+    if _LIB is None:
+        args = (_arg(on, _BOOL, "on", sw), _arg(dofs, _I64, "dofs", swj),
+                _arg(shape, _F64, "shape", swj), _arg(slope, _F64, "slope", swj),
+                _arg(h, _F64, "h", sw), _arg(hd, _F64, "hd", sw), _arg(vs, _F64, "vs", sw))
+        state = (_inout(u_b, _F64, "u_b", (nb,)), _inout(v_b, _F64, "v_b", (nb,)),
+                 _inout(a_b, _F64, "a_b", (nb,)), _inout(q, _F64, "q", (nv,)),
+                 _inout(qd, _F64, "qd", (nv,)), _inout(qdd, _F64, "qdd", (nv,)),
+                 _inout(out_ub, _F64, "out_ub", sb), _inout(out_vb, _F64, "out_vb", sb),
+                 _inout(out_ab, _F64, "out_ab", sb), _inout(out_q, _F64, "out_q", sv),
+                 _inout(out_qd, _F64, "out_qd", sv), _inout(out_qdd, _F64, "out_qdd", sv),
+                 _inout(out_f, _F64, "out_f", sw))
+        v = vehicles.arrays
+        _check_indices(v[0], v[1], args[1], nv, nb)
+        return int(_fallback().advance_coupled(
+            *beam.arrays, *v, *args, beam.nm, bool(include_slope), bool(interaction), *state))
+    F, B, I = _F64, _BOOL, _I64
+    failed = int(_LIB.vbi_advance_coupled(
+        n, nb, beam.p, beam.w_diag, vehicles.n_veh, nv, n_w,
+        *beam.pointers, *vehicles.pointers,
+        _fast(on, B, "on", sw, False), _fast(dofs, I, "dofs", swj, False),
+        _fast(shape, F, "shape", swj, False), _fast(slope, F, "slope", swj, False),
+        _fast(h, F, "h", sw, False), _fast(hd, F, "hd", sw, False), _fast(vs, F, "vs", sw, False),
+        beam.nm_pointer, 1 if include_slope else 0, 1 if interaction else 0,
+        _fast(u_b, F, "u_b", (nb,), True), _fast(v_b, F, "v_b", (nb,), True),
+        _fast(a_b, F, "a_b", (nb,), True), _fast(q, F, "q", (nv,), True),
+        _fast(qd, F, "qd", (nv,), True), _fast(qdd, F, "qdd", (nv,), True),
+        _fast(out_ub, F, "out_ub", sb, True), _fast(out_vb, F, "out_vb", sb, True),
+        _fast(out_ab, F, "out_ab", sb, True), _fast(out_q, F, "out_q", sv, True),
+        _fast(out_qd, F, "out_qd", sv, True), _fast(out_qdd, F, "out_qdd", sv, True),
+        _fast(out_f, F, "out_f", sw, True)))
+    if failed < -1:
+        exc, message = _C_ERRORS.get(failed, (RuntimeError, f"the C kernel returned {failed}"))
+        raise exc(f"kernel: {message}")
+    return failed
+
+
 def advance_coupled(
     fwd: FloatArray, bwd: FloatArray, inv_d2: FloatArray,
     mass_d: FloatArray, damp_d: FloatArray, a0_inv: FloatArray,
@@ -158,7 +471,7 @@ def advance_coupled(
     q: FloatArray, qd: FloatArray, qdd: FloatArray,
     out_ub: FloatArray, out_vb: FloatArray, out_ab: FloatArray,
     out_q: FloatArray, out_qd: FloatArray, out_qdd: FloatArray, out_f: FloatArray,
-) -> int:  # pragma: no cover - compiled
+) -> int:
     """Advance ``on.shape[0]`` steps; see the module docstring.
 
     Per step s and wheel w: ``on[s, w]`` on-beam flag, ``dofs[s, w]`` (4,) free-DOF indices
@@ -169,233 +482,24 @@ def advance_coupled(
     in place; the outputs get the state after every step and the tyre forces (positive
     pressing). Returns −1, or the index of the first step whose state is not finite (the
     outputs and the state then hold that step and the rest is not done).
+
+    Sizes: nb = ``fwd.shape[0]`` beam free DOFs, n_v = ``rows.shape[1]``, W = ``kt.size``
+    wheels, n = ``on.shape[0]`` steps. ``fwd``, ``bwd`` (nb, p); ``inv_d2``, ``u_b``,
+    ``v_b``, ``a_b`` (nb,); ``mass_d``, ``damp_d`` (p + 1, nb); ``a0_inv`` (nb, nb), or
+    empty for none (the Woodbury columns then come from banded solves); ``veh_off``
+    (vehicles + 1,) non-decreasing in [0, n_v]; ``wheel_veh`` (W,) vehicle indices;
+    ``rows`` (W, n_v); ``av_inv``, ``veh_mass``, ``veh_damp`` (n_v, n_v); ``s_all`` (W, W);
+    ``on``, ``h``, ``hd``, ``vs`` (n, W); ``dofs`` (n, W, 4) in [0, nb]; ``q``, ``qd``,
+    ``qdd`` (n_v,); outputs (n, nb), (n, n_v), (n, W). A wrong dtype, layout, shape or index
+    raises :class:`TypeError` / :class:`ValueError` before anything is changed.
     """
-    n_steps = on.shape[0]
-    n_w = kt.size
-    nb = u_b.size
-    nv = q.size
-    a0, a1, a2, a3, a4, a5, a6, a7 = nm[0], nm[1], nm[2], nm[3], nm[4], nm[5], nm[6], nm[7]
-    dense = a0_inv.shape[0] == nb
-    ab_ = np.zeros(nb + 1)
-    bb_ = np.zeros(nb + 1)
-    rhs = np.zeros(nb + 1)
-    y = np.zeros(nb + 1)
-    ub_new = np.zeros(nb + 1)
-    vb_ext = np.zeros(nb + 1)
-    zcol = np.zeros(nb + 1)
-    av = np.zeros(nv)
-    bv = np.zeros(nv)
-    rv = np.zeros(nv)
-    avrv = np.zeros(nv)
-    qn = np.zeros(nv)
-    load = np.zeros(n_w)
-    idx = np.zeros(n_w, dtype=np.int64)
-    alpha = np.zeros(n_w)
-    g = np.zeros((n_w, 4))
-    gty = np.zeros(n_w)
-    gtz = np.zeros((n_w, n_w))
-    mat = np.zeros((n_w, n_w))
-    corr = np.zeros(n_w)
-    # Newmark predictors Â, B̂ of the beam (then updated with the state, step by step).
-    for i in range(nb):
-        ab_[i] = a0 * u_b[i] + a2 * v_b[i] + a3 * a_b[i]
-        bb_[i] = a1 * u_b[i] + a4 * v_b[i] + a5 * a_b[i]
-    for s in range(n_steps):
-        for i in range(nv):
-            av[i] = a0 * q[i] + a2 * qd[i] + a3 * qdd[i]
-            bv[i] = a1 * q[i] + a4 * qd[i] + a5 * qdd[i]
-        # Right-hand sides: M·Â + C·B̂ and the road loads r_kᵀ(k_t h + c_t ḣ) of every wheel.
-        band_matvec2(mass_d, ab_, damp_d, bb_, rhs)
-        rhs[nb] = 0.0
-        _block_matvec(veh_mass, av, rv, veh_off, False)
-        _block_matvec(veh_damp, bv, rv, veh_off, True)
-        for w in range(n_w):
-            load[w] = kt[w] * h[s, w] + ct[w] * hd[s, w]
-            iv = wheel_veh[w]
-            for c in range(veh_off[iv], veh_off[iv + 1]):
-                rv[c] += rows[w, c] * load[w]
-        # Wheels on the beam: loads, the coupling part of C·B̂, and the Woodbury factors.
-        m = 0
-        if interaction:
-            for w in range(n_w):
-                if not on[s, w]:
-                    continue
-                iv = wheel_veh[w]
-                lo, hi = veh_off[iv], veh_off[iv + 1]
-                n_bhat = 0.0
-                for j in range(4):
-                    n_bhat += shape[s, w, j] * bb_[dofs[s, w, j]]
-                r_bhat = 0.0
-                for c in range(lo, hi):
-                    r_bhat += rows[w, c] * bv[c]
-                coef = ct[w] * (n_bhat - r_bhat) - p_static[w] - load[w]
-                for j in range(4):
-                    rhs[dofs[s, w, j]] += shape[s, w, j] * coef
-                for c in range(lo, hi):
-                    rv[c] -= rows[w, c] * (ct[w] * n_bhat)
-                al = kt[w] + a1 * ct[w]
-                be = ct[w] * vs[s, w] if include_slope else 0.0
-                for j in range(4):
-                    g[m, j] = al * shape[s, w, j] + be * slope[s, w, j]
-                alpha[m] = al
-                idx[m] = w
-                m += 1
-        # Vehicles condensed onto the beam: + N_k α_k r_k A_vv⁻¹ R_v.
-        _block_matvec(av_inv, rv, avrv, veh_off, False)
-        for k in range(m):
-            w = idx[k]
-            iv = wheel_veh[w]
-            cl = 0.0
-            for c in range(veh_off[iv], veh_off[iv + 1]):
-                cl += rows[w, c] * avrv[c]
-            cl *= alpha[k]
-            for j in range(4):
-                rhs[dofs[s, w, j]] += shape[s, w, j] * cl
-        rhs[nb] = 0.0
-        if interaction:
-            for i in range(nb):
-                ub_new[i] = rhs[i]
-            band_solve(fwd, bwd, inv_d2, ub_new)
-            ub_new[nb] = 0.0
-        if m > 0:
-            # Woodbury: u_b = A0⁻¹(b − N·corr) with y = A0⁻¹b (now in ub_new),
-            # corr = (I + VᵀZ)⁻¹ Vᵀy, Vᵀ = (I − D_α S)Gᵀ, Z = A0⁻¹N.
-            for k in range(m):
-                w = idx[k]
-                acc = 0.0
-                for j in range(4):
-                    acc += g[k, j] * ub_new[dofs[s, w, j]]
-                gty[k] = acc
-            if dense:
-                for k in range(m):
-                    wk = idx[k]
-                    for ll in range(m):
-                        wl = idx[ll]
-                        acc = 0.0
-                        for i in range(4):
-                            di = dofs[s, wk, i]
-                            if di == nb:
-                                continue
-                            for j in range(4):
-                                dj = dofs[s, wl, j]
-                                if dj != nb:
-                                    acc += g[k, i] * shape[s, wl, j] * a0_inv[di, dj]
-                        gtz[k, ll] = acc
-            else:
-                for ll in range(m):
-                    wl = idx[ll]
-                    for i in range(nb + 1):
-                        zcol[i] = 0.0
-                    for j in range(4):
-                        zcol[dofs[s, wl, j]] += shape[s, wl, j]
-                    band_solve(fwd, bwd, inv_d2, zcol)
-                    zcol[nb] = 0.0
-                    for k in range(m):
-                        wk = idx[k]
-                        acc = 0.0
-                        for j in range(4):
-                            acc += g[k, j] * zcol[dofs[s, wk, j]]
-                        gtz[k, ll] = acc
-            for k in range(m):
-                wk = idx[k]
-                acc = gty[k]
-                for ll in range(m):
-                    acc -= alpha[k] * s_all[wk, idx[ll]] * gty[ll]
-                corr[k] = acc
-                for ll in range(m):
-                    acc = gtz[k, ll]
-                    for r in range(m):
-                        acc -= alpha[k] * s_all[wk, idx[r]] * gtz[r, ll]
-                    mat[k, ll] = acc + (1.0 if k == ll else 0.0)
-            dense_solve(mat, corr, m)
-            # u_b = A0⁻¹(b − N·corr).
-            for k in range(m):
-                w = idx[k]
-                for j in range(4):
-                    rhs[dofs[s, w, j]] -= shape[s, w, j] * corr[k]
-            for i in range(nb):
-                ub_new[i] = rhs[i]
-            band_solve(fwd, bwd, inv_d2, ub_new)
-            ub_new[nb] = 0.0
-        # Vehicles: u_v = A_vv⁻¹(R_v + Σ r_kᵀ g_kᵀ u_b).
-        for k in range(m):
-            w = idx[k]
-            iv = wheel_veh[w]
-            gu = 0.0
-            for j in range(4):
-                gu += g[k, j] * ub_new[dofs[s, w, j]]
-            for c in range(veh_off[iv], veh_off[iv + 1]):
-                rv[c] += rows[w, c] * gu
-        _block_matvec(av_inv, rv, qn, veh_off, False)
-        for i in range(nv):
-            an = a0 * (qn[i] - q[i]) - a2 * qd[i] - a3 * qdd[i]
-            qd[i] = qd[i] + a6 * qdd[i] + a7 * an
-            qdd[i] = an
-            q[i] = qn[i]
-        if not interaction:
-            # Moving loads: tyre forces on the rigid road at the end of the step.
-            for i in range(nb):
-                ub_new[i] = rhs[i]
-            for w in range(n_w):
-                iv = wheel_veh[w]
-                rq = 0.0
-                rqd = 0.0
-                for c in range(veh_off[iv], veh_off[iv + 1]):
-                    rq += rows[w, c] * q[c]
-                    rqd += rows[w, c] * qd[c]
-                f = p_static[w] - kt[w] * (rq - h[s, w]) - ct[w] * (rqd - hd[s, w])
-                out_f[s, w] = f
-                if on[s, w]:
-                    for j in range(4):
-                        ub_new[dofs[s, w, j]] -= shape[s, w, j] * f
-            band_solve(fwd, bwd, inv_d2, ub_new)
-            ub_new[nb] = 0.0
-        # Newmark update of the beam, outputs, and the next step's predictors.
-        check = 0.0
-        for i in range(nb):
-            un = ub_new[i]
-            an = a0 * (un - u_b[i]) - a2 * v_b[i] - a3 * a_b[i]
-            vn = v_b[i] + a6 * a_b[i] + a7 * an
-            u_b[i] = un
-            v_b[i] = vn
-            a_b[i] = an
-            vb_ext[i] = vn
-            out_ub[s, i] = un
-            out_vb[s, i] = vn
-            out_ab[s, i] = an
-            ab_[i] = a0 * un + a2 * vn + a3 * an
-            bb_[i] = a1 * un + a4 * vn + a5 * an
-            check += un
-        for i in range(nv):
-            out_q[s, i] = q[i]
-            out_qd[s, i] = qd[i]
-            out_qdd[s, i] = qdd[i]
-            check += q[i]
-        if interaction:
-            # f = P − k_t(r·q − z) − c_t(r·q̇ − ż), z = h + N·w, ż = ḣ + N·ẇ + v N'·w.
-            for w in range(n_w):
-                iv = wheel_veh[w]
-                rq = 0.0
-                rqd = 0.0
-                for c in range(veh_off[iv], veh_off[iv + 1]):
-                    rq += rows[w, c] * q[c]
-                    rqd += rows[w, c] * qd[c]
-                z = h[s, w]
-                zd = hd[s, w]
-                if on[s, w]:
-                    wz = 0.0
-                    wzd = 0.0
-                    sz = 0.0
-                    for j in range(4):
-                        d = dofs[s, w, j]
-                        wz += shape[s, w, j] * ub_new[d]
-                        wzd += shape[s, w, j] * vb_ext[d]
-                        sz += slope[s, w, j] * ub_new[d]
-                    z += wz
-                    zd += wzd
-                    if include_slope:
-                        zd += vs[s, w] * sz
-                out_f[s, w] = p_static[w] - kt[w] * (rq - z) - ct[w] * (rqd - zd)
-        if not np.isfinite(check):  # a NaN or inf anywhere in u_b or q (or overflow)
-            return s
-    return -1
+    return advance_batch(
+        BeamData(fwd, bwd, inv_d2, mass_d, damp_d, a0_inv, nm),
+        VehicleData(veh_off, wheel_veh, rows, av_inv, veh_mass, veh_damp, kt, ct, p_static, s_all),
+        on, dofs, shape, slope, h, hd, vs, include_slope, interaction,
+        u_b, v_b, a_b, q, qd, qdd, out_ub, out_vb, out_ab, out_q, out_qd, out_qdd, out_f)
+
+
+__all__ = ["ABI_VERSION", "LIBRARY", "BeamData", "VehicleData", "advance_batch", "advance_coupled",
+           "backend", "band_matvec2", "band_solve", "band_solve_fused", "band_solve_rows", "dense_solve",
+           "source_sha256"]

@@ -203,8 +203,12 @@ class FastSolver:
         else:
             self._a0_inv = np.zeros((0, 0))
         self._constants = np.array([nm.a0, nm.a1, nm.a2, nm.a3, nm.a4, nm.a5, nm.a6, nm.a7])
+        # The kernel's constant data, checked once (not at every batch).
+        self._kernel_beam = kernel.BeamData(*self._factor, self._mass_d, self._damp_d, self._a0_inv,
+                                            self._constants)
         self._vehicle_inv: dict[int, FloatArray] = {}
         self._set: tuple[tuple[int, ...], VehicleSet] | None = None
+        self._kernel_set: tuple[VehicleSet, kernel.VehicleData] | None = None
 
     def _vehicle_inverse(self, veh: VehicleModel) -> FloatArray:
         key = id(veh)
@@ -262,13 +266,14 @@ class FastSolver:
         out = FastBatch(np.empty((n, nb)), np.empty((n, nb)), np.empty((n, nb)),
                         np.empty((n, n_v)), np.empty((n, n_v)), np.empty((n, n_v)),
                         np.empty((n, vset.tyre_stiffness.size)), -1)
-        failed = kernel.advance_coupled(
-            *self._factor, self._mass_d, self._damp_d, self._a0_inv,
-            vset.offsets, vset.wheel_vehicle, vset.rows, vset.inverse, vset.mass, vset.damping,
-            vset.tyre_stiffness, vset.tyre_damping, vset.static_loads, vset.coupling,
+        if self._kernel_set is None or self._kernel_set[0] is not vset:
+            self._kernel_set = (vset, kernel.VehicleData(
+                vset.offsets, vset.wheel_vehicle, vset.rows, vset.inverse, vset.mass, vset.damping,
+                vset.tyre_stiffness, vset.tyre_damping, vset.static_loads, vset.coupling))
+        failed = kernel.advance_batch(
+            self._kernel_beam, self._kernel_set[1],
             contacts.on_beam, contacts.dofs, contacts.shape, contacts.slope,
-            contacts.h, contacts.h_rate, contacts.signed_speed,
-            self._constants, include_slope_term, interaction,
+            contacts.h, contacts.h_rate, contacts.signed_speed, include_slope_term, interaction,
             u_b, v_b, a_b, q, qd, qdd,
             out.beam_u, out.beam_v, out.beam_a, out.q, out.qd, out.qdd, out.force)
         return replace(out, failed=int(failed))
