@@ -44,7 +44,7 @@ KERNEL = f"{PACKAGE}.core._kernel_c"
 KERNEL_SOURCE = f"{PACKAGE}/core/_kernel.c"
 
 
-class BuildExt(build_ext):
+class BuildExt(build_ext):  # type: ignore[misc]  # setuptools has no stubs here
     """build_ext that builds the C kernel as a plain shared library: named ``_kernel_c.so``
     (``.dll`` on Windows) whatever the Python version, no module init symbol, ``-O2`` with
     IEEE arithmetic as written (``-ffp-contract=off``: no fused multiply-add but the banded

@@ -89,10 +89,11 @@ _KINDS = {_F64: "fiu", _I64: "iu", _BOOL: "b"}  # dtypes converted without loss 
 # Loading
 
 
-def source_sha256(path: Path = SOURCE) -> str | None:
-    """SHA-256 of the C source (``None`` if it is not there, as in a wheel without it)."""
+def source_sha256(path: Path | None = None) -> str | None:
+    """SHA-256 of the C source (default :data:`SOURCE`; ``None`` if it is not there, as in a
+    wheel without it)."""
     try:
-        return hashlib.sha256(path.read_bytes()).hexdigest()
+        return hashlib.sha256((SOURCE if path is None else path).read_bytes()).hexdigest()
     except OSError:
         return None
 
@@ -239,7 +240,7 @@ def _ptr(a: NDArray[Any]) -> Any:
     export on it, so that the array cannot be resized (moved) while it exists."""
     if a.size == 0:
         return None
-    return _ELEMENT[a.dtype].from_buffer(a)
+    return _ELEMENT[a.dtype].from_buffer(a)  # type: ignore[arg-type]  # ndarray is a buffer
 
 
 def _fast(a: Any, dtype: np.dtype[Any], name: str, shape: tuple[int, ...], inout: bool) -> Any:
