@@ -6,8 +6,11 @@ recorder and (b) the offline engine (LiveEvent = stepper + SensorStream, noise o
 the node's batches), which tells exactly which messages the node published and when.
 
 The release rule (docs/launch.md, "Subscribing"): sim time advances in /clock steps of
-``clock.period``; a message goes out in the first step whose time is at or after its last
-sample (step k covers ((k-1)·period, k·period]), after that step's /clock. The recorder stamps
+``clock.period``; a message goes out in the first step whose time is at or after its release
+time (step k covers ((k-1)·period, k·period]), after that step's /clock. The release time of a
+per-sample message (Imu) is its sample time; a batched message (JointTrajectory) holds the
+samples of one publication window [k·P, (k+1)·P) (P = ``publish_period``) and is released at
+the window's end (at most the duration). The recorder stamps
 each message with the sim time in effect when it was *published* (the last /clock before it),
 so log time = k·period >= the message's last sample. The run ends at ``duration`` exactly:
 every stream ends with its last sample at or before it, and the last /clock is ``duration``.
@@ -106,6 +109,7 @@ def offline(duration: float) -> tuple[dict[str, list[tuple[int, object]]], objec
     from vbi_ros.live.event import LiveEvent
     from vbi_ros.scenario import build_config, load_scenario
     from vbi_ros.sensors.catalogue import load_catalogue
+    from vbi_ros.sensors.stream import Samples
 
     config = build_config(load_scenario(E01))
     cat = load_catalogue(None)
@@ -117,30 +121,39 @@ def offline(duration: float) -> tuple[dict[str, list[tuple[int, object]]], objec
     shape_topic = cat.ground_truth.bridge_shape.topic
     queued: list[tuple[int, int, str, object]] = []  # (step, order, topic, payload)
 
-    def release(topic: str, last_sample: float, payload: object) -> None:
-        step = max(0, math.ceil(to_ns(last_sample) / period))
+    def release(topic: str, release_ns: int, payload: object) -> None:
+        step = max(0, math.ceil(release_ns / period))
         queued.append((step, len(queued), topic, payload))
+
+    batched: dict[str, list[object]] = defaultdict(list)  # topic -> Samples, in order
 
     def emit(batch: object) -> None:
         for s in batch.bridge:  # type: ignore[attr-defined]
             if s.t.size == 0:
                 continue
             if s.group == "bridge_shape":
-                release(shape_topic, float(s.t[-1]), s)
+                batched[shape_topic].append(s)
                 continue
             spec = getattr(cat.bridge, s.group)
             if spec.type == IMU:
                 for c, sid in enumerate(s.channels):
                     for tk, v in zip(s.t, s.values[:, c]):
-                        release(spec.topic.format(id=sid), float(tk), (float(tk), float(v)))
+                        release(spec.topic.format(id=sid), to_ns(float(tk)), (float(tk), float(v)))
             else:
-                release(spec.topic.format(id=s.group), float(s.t[-1]), s)
+                batched[spec.topic.format(id=s.group)].append(s)
 
-    dt = event.dt
-    steps = max(1, int(round(cat.publish_period / dt)))  # the node's batch
     emit(event.start())
     while event.complete_through < duration - 1e-12:  # the engine runs ahead of the release
-        emit(event.advance(min(steps, max(1, event.steps_to_complete(duration)))))
+        emit(event.advance(max(1, event.steps_to_complete(duration))))  # any batching: same samples
+    window = to_ns(cat.publish_period)
+    for topic, parts in batched.items():  # one message per publication window
+        t = np.concatenate([p.t for p in parts])  # type: ignore[attr-defined]
+        v = np.concatenate([p.values for p in parts])  # type: ignore[attr-defined]
+        k = np.array([to_ns(float(x)) for x in t]) // window
+        for w in np.unique(k):
+            sel = k == w
+            msg = Samples(parts[0].group, parts[0].channels, t[sel], v[sel])  # type: ignore[attr-defined]
+            release(topic, min((int(w) + 1) * window, end_ns), msg)
     out: dict[str, list[tuple[int, object]]] = defaultdict(list)
     for step in range(last_step + 1):
         tick = EPOCH_NS + min(step * period, end_ns)

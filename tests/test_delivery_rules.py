@@ -261,3 +261,25 @@ def test_a_vehicle_streams_from_its_join_time_not_a_filter_delay_before() -> Non
     rate = cat.vehicles.imu.rate
     assert firsts["imu"] == pytest.approx(math.ceil(join * rate - 1e-9) / rate)  # 0.405 s
     assert firsts["axle_accelerometers"] >= join - 1e-12 and firsts["vehicle_state"] == pytest.approx(0.41)
+
+
+# -- publication windows ---------------------------------------------------------------------
+def test_window_chunker_hands_out_whole_windows_whatever_the_batching() -> None:
+    from vbi_ros.live.chunks import WindowChunker
+
+    t = np.arange(0, 1.0, 1 / 512)  # 512 Hz: windows of 50 ms hold 25 or 26 samples
+    v = np.column_stack([t, -t])
+    for batch in (7, 50, 200, 1000):
+        chunker = WindowChunker(50 * MS)
+        got = []
+        for a in range(0, t.size, batch):
+            got += chunker.add(t[a:a + batch], v[a:a + batch])
+        got += chunker.flush()
+        assert len(got) == 20
+        for k, (tw, vw) in enumerate(got):
+            assert np.all((tw >= k * 0.05 - 1e-12) & (tw < (k + 1) * 0.05 - 1e-12))
+            np.testing.assert_array_equal(vw[:, 0], tw)
+        np.testing.assert_array_equal(np.concatenate([g[0] for g in got]), t)
+    chunker = WindowChunker(50 * MS)
+    assert chunker.add(t[:10], v[:10]) == [] and chunker.complete(0.049) == []
+    assert len(chunker.complete(0.05)) == 1 and chunker.flush() == []

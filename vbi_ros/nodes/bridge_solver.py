@@ -60,6 +60,7 @@ from typing import Any
 
 import vbi_ros.nodes  # noqa: F401  (loopback DDS discovery by default)
 
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.duration import Duration
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -71,6 +72,7 @@ from std_msgs.msg import String
 from vbi_ros.bag.timesource import encode_clock
 from vbi_ros.errors import ParameterError, SolverError, VbiError
 from vbi_ros.launch.single_process import run_standalone
+from vbi_ros.live.chunks import WindowChunker
 from vbi_ros.live.event import LiveBatch, LiveEvent
 from vbi_ros.live.flow import AckWindows, ConsumerKind, ConsumerWindows
 from vbi_ros.live.gate import StartGate
@@ -85,7 +87,7 @@ from vbi_ros.nodes.serialize import ImuEncoder, bridge_imu_encoder, encode_chann
 from vbi_ros.scenario import build_config, load_scenario
 from vbi_ros.scenario.build import vehicle_entry
 from vbi_ros.sensors.catalogue import Catalogue, Topic, load_catalogue
-from vbi_ros.sensors.stream import Samples
+from vbi_ros.sensors.stream import FloatArray, Samples
 from vbi_ros.simtime import format_epoch, parse_epoch, to_ns, to_ns_array
 
 NODE_NAME = "bridge_solver"
@@ -152,7 +154,9 @@ class BridgeSolver(Node):
         flow = declare_str(self, "flow_control", FlowControl.SUBSCRIBERS.value,
                            "subscribers (never faster than any subscriber takes) or acks")
         leave = declare_float(self, "leave_distance", 10.0, "m past the bridge at which vehicles leave")
-        period = declare_float(self, "publish_period", 0.0, "s of sim time per engine batch (0 = catalogue)")
+        period = declare_float(self, "publish_period", 0.0, "s of sim time per batched message (0 = catalogue)")
+        batch = declare_float(self, "engine_batch", 0.2, "s of sim time the engine advances per call "
+                              "(longer: fewer, cheaper sensor-model calls)", strictly_positive=True)
         epoch_text = declare_str(self, "clock_epoch", "", "date-time of t = 0 ('' = the scenario's clock.epoch)")
         self.run_token = declare_str(self, "run_token", "", "accept only injections for this run ('' = any)")
         self.discovery_window = declare_float(self, "discovery_window", 1.0,
@@ -183,7 +187,11 @@ class BridgeSolver(Node):
         self.bridge_length = config.beam.length
         self.dt = config.options.dt
         self.period = period or self.catalogue.publish_period
-        self.steps_per_batch = max(1, int(round(self.period / self.dt)))
+        self.steps_per_batch = max(1, int(round(max(batch, self.period) / self.dt)))
+        self._period_ns = to_ns(self.period)
+        # Batched topics: one message per publication window of samples (topic -> chunker).
+        self._chunkers: dict[str, WindowChunker] = {}
+        self._frames: dict[str, tuple[str, tuple[str, ...]]] = {}  # topic -> (frame_id, channels)
         self.queue: ReleaseQueue[Any] = ReleaseQueue(to_ns(self.catalogue.clock.period))
         self.acks = AckWindows(ACK_WINDOW)
         self.windows = ConsumerWindows(window=CONSUMER_WINDOW, max_in_flight=CONSUMER_WINDOW)
@@ -598,6 +606,10 @@ class BridgeSolver(Node):
             if self.duration > 0:
                 n = min(n, max(1, self.event.steps_to_complete(self.duration)))
             self._enqueue(self.event.advance(n))
+            done = self.event.complete_through
+            end_of_run = self.duration > 0 and done >= self.duration - 1e-12
+            for topic in list(self._chunkers):
+                self._flush_chunks(topic, final=end_of_run, complete=done)
 
     def _enqueue(self, batch: LiveBatch) -> None:
         """Encode a batch's messages and queue them at their release times."""
@@ -646,28 +658,54 @@ class BridgeSolver(Node):
                 q.push(topic, to_ns(event.t), String(data=event.to_json()))
         for rec in batch.left:
             self._vehicle_names.pop(rec.vehicle_id, None)
-            q.push("", to_ns(float(batch.states.t[-1])), _Leave(rec.name))
+            last = to_ns(float(batch.states.t[-1]))
+            for topic in self._vehicle_topics.get(rec.name, {}).values():  # its last windows
+                last = max(last, self._flush_chunks(topic, final=True))
+                self._chunkers.pop(topic, None)
+            q.push("", last, _Leave(rec.name))
 
     def _queue_channels(self, topic: str, frame: str, samples: Samples) -> None:
-        self.queue.push(topic, to_ns(float(samples.t[-1])),
-                        encode_channels(frame, samples.channels, samples.t, samples.values, epoch_ns=self.epoch_ns))
+        """Batched topics: samples into publication windows; each whole window becomes one
+        message, released at the window's end (never after the run's end)."""
+        chunker = self._chunkers.get(topic)
+        if chunker is None:
+            chunker = self._chunkers[topic] = WindowChunker(self._period_ns)
+        self._frames[topic] = (frame, samples.channels)
+        for t, values in chunker.add(samples.t, samples.values):
+            self._queue_window(topic, t, values)
+
+    def _queue_window(self, topic: str, t: FloatArray, values: FloatArray) -> int:
+        frame, channels = self._frames[topic]
+        release = (to_ns(float(t[0])) // self._period_ns + 1) * self._period_ns
+        if self.duration > 0:
+            release = min(release, to_ns(self.duration))
+        self.queue.push(topic, release, encode_channels(frame, channels, t, values, epoch_ns=self.epoch_ns))
+        return release
+
+    def _flush_chunks(self, topic: str, final: bool = False, complete: float | None = None) -> int:
+        """Queue a topic's held window if it is complete (or ``final``); the latest release [ns]."""
+        chunker = self._chunkers.get(topic)
+        if chunker is None:
+            return 0
+        windows = chunker.flush() if final else chunker.complete(complete if complete is not None else 0.0)
+        return max((self._queue_window(topic, t, v) for t, v in windows), default=0)
 
     def _queue_markers(self, batch: LiveBatch, shape: Samples) -> None:
-        """The scene at the batch's last shape sample, at the markers' sim rate."""
+        """The scene at the shape samples of the batch, at the markers' sim rate: the deflected
+        beam and each vehicle's wheels at the solver step of that sample."""
         spec = self.catalogue.ground_truth.markers
-        t = float(shape.t[-1])
-        if t < self._next_marker - 1e-9:
-            return
-        self._next_marker = t + 1.0 / spec.rate
-        vehicles = []
-        for vid, vb in batch.states.vehicles.items():
-            st = next((s for s in self.event.stepper.vehicles if s.vehicle_id == vid), None)
-            if st is None:
+        names = {st.vehicle_id: st.name for st in self.event.stepper.vehicles}
+        steps = batch.states.t
+        for k, t in enumerate(shape.t.tolist()):
+            if t < self._next_marker - 1e-9:
                 continue
-            vehicles.append((st.name, vb.wheel_x[-1], vb.wheel_profile[-1]))
-        self.queue.push(self._group_topic["markers"], to_ns(t),
-                        messages.markers(t, self.event.beam.node_x, shape.values[-1], spec.deflection_scale,
-                                         vehicles, epoch_ns=self.epoch_ns))
+            self._next_marker = t + 1.0 / spec.rate
+            j = int(np.clip(np.searchsorted(steps, t - 1e-9), 0, steps.size - 1))
+            vehicles = [(names[vid], vb.wheel_x[j], vb.wheel_profile[j])
+                        for vid, vb in batch.states.vehicles.items() if vid in names]
+            self.queue.push(self._group_topic["markers"], to_ns(t),
+                            messages.markers(t, self.event.beam.node_x, shape.values[k], spec.deflection_scale,
+                                             vehicles, epoch_ns=self.epoch_ns))
 
     # ------------------------------------------------------------------ release
     def _plan(self, step: int) -> tuple[list[Outgoing[Any]], dict[str, int], list[str]]:

@@ -52,7 +52,7 @@ class StreamResampler:
         self.n_channels = int(n_channels)
         # Ground truth is sampled, never filtered: antialias=False.
         self._taps = antialias_taps(rate, dt) if antialias else None
-        self._history: FloatArray | None = None  # last (taps - 1) inputs
+        self._history: FloatArray | None = None  # last (taps - 1) inputs, (channels, taps - 1)
         self._last_t: float | None = None
         self._last_v: FloatArray | None = None
         # Index s of the next output sample: the first at or after ``start`` [s] (a vehicle's
@@ -65,43 +65,51 @@ class StreamResampler:
         return 0.0 if self._taps is None else (self._taps.size - 1) / 2 * self.dt
 
     def _filter(self, values: FloatArray) -> FloatArray:
-        """Causal FIR over the stream: out[k] = Σ_j taps[j]·in[k − j], all channels at once."""
+        """Causal FIR over the stream: out[k] = Σ_j taps[j]·in[k − j], channel by channel
+        (``np.convolve`` on contiguous rows: about 2.5× a sliding-window product here)."""
         if self._taps is None or values.shape[0] == 0:
             return values
         n_hist = self._taps.size - 1
         if self._history is None:
             # Steady state at the first value: no start-up transient.
-            self._history = np.repeat(values[:1], n_hist, axis=0)
-        joined = np.concatenate([self._history, values])
-        windows = np.lib.stride_tricks.sliding_window_view(joined, self._taps.size, axis=0)
-        out = np.asarray(windows @ self._taps[::-1], dtype=np.float64)  # (n, channels)
-        self._history = joined[-n_hist:]
+            self._history = np.repeat(values[:1].T, n_hist, axis=1)
+        joined = np.concatenate((self._history, values.T), axis=1)  # (channels, n_hist + n)
+        out = np.empty_like(values)
+        for c in range(self.n_channels):
+            out[:, c] = np.convolve(joined[c], self._taps, mode="valid")
+        self._history = joined[:, -n_hist:]
         return out
 
     def push(self, t: FloatArray, values: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Feed solver samples ``t`` (n,) [s], ``values`` (n, channels); return the sensor
         samples (m,), (m, channels) that the data received so far determine."""
-        t = np.asarray(t, dtype=np.float64) - self.delay
-        v = self._filter(np.asarray(values, dtype=np.float64).reshape(t.size, self.n_channels))
-        if self._last_t is not None:
-            t = np.concatenate([[self._last_t], t])
-            v = np.vstack([self._last_v[None, :], v])  # type: ignore[index]
+        t = np.asarray(t, dtype=np.float64)
         if t.size == 0:
             return np.zeros(0), np.zeros((0, self.n_channels))
+        if self.delay:
+            t = t - self.delay
+        v = self._filter(np.asarray(values, dtype=np.float64).reshape(t.size, self.n_channels))
+        if self._last_t is not None:
+            t = np.concatenate(([self._last_t], t))
+            v = np.concatenate((self._last_v, v))  # type: ignore[arg-type]
         last = math.floor(t[-1] * self.rate + 1e-6)
-        s = np.arange(self._next, last + 1)
-        ts = s / self.rate
+        first = max(self._next, math.ceil((t[0] - 1e-9) * self.rate - 1e-6))
+        ts = np.arange(first, last + 1) / self.rate
         ts = ts[ts >= t[0] - 1e-9]
-        # Linear interpolation of every channel at once (t is increasing).
-        right = np.clip(np.searchsorted(t, ts, side="left"), 1, max(t.size - 1, 1))
         if t.size == 1:
             out = np.repeat(v[:1], ts.size, axis=0)
         else:
+            # Linear interpolation of every channel at once (t is increasing).
+            right = np.searchsorted(t, ts, side="left")
+            np.minimum(np.maximum(right, 1, out=right), t.size - 1, out=right)
             left = right - 1
-            span = t[right] - t[left]
-            w = np.clip((ts - t[left]) / np.where(span > 0, span, 1.0), 0.0, 1.0)[:, None]
-            out = v[left] * (1.0 - w) + v[right] * w
-        self._next = max(self._next, int(last) + 1)
+            tl = t[left]
+            span = t[right] - tl
+            w = (ts - tl) / np.where(span > 0, span, 1.0)
+            np.minimum(np.maximum(w, 0.0, out=w), 1.0, out=w)
+            vl = v[left]
+            out = vl + (v[right] - vl) * w[:, None]
+        self._next = max(self._next, last + 1)
         self._last_t = float(t[-1])
-        self._last_v = v[-1].copy()
+        self._last_v = v[-1:].copy()
         return ts, out
