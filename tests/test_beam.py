@@ -162,3 +162,22 @@ def test_bad_beam_numbers(field: str, value: float) -> None:
     kwargs[field] = value
     with pytest.raises(ScenarioError, match=rf"bridge.{field} = {value!r}: must be a finite number > 0"):
         BeamSpec(**kwargs)  # type: ignore[arg-type]
+
+
+def test_fine_meshes_are_not_mechanisms_and_an_unrestrained_beam_is() -> None:
+    """The lowest/highest eigenvalue ratio of a sound beam falls below 1e-12 near 300
+    elements: the mechanism test must look at the supports, not at the spectrum."""
+    e, i2, m = 3.5e10, 1.3901, 18358.0
+    f1 = math.pi / (2 * 25.0**2) * math.sqrt(e * i2 / m)  # Euler-Bernoulli, pinned-pinned
+    for n, tol in ((100, 2e-9), (400, 1e-7)):  # FE (h^4) and eigensolver round-off together
+        fine = build_beam(BeamSpec(25.0, n, e, i2, m, simply_supported(25.0)))
+        assert fine.frequencies_hz[0] == pytest.approx(f1, rel=tol), n
+        assert fine.frequencies_hz[1] == pytest.approx(4 * f1, rel=tol * 16), n
+        phi = fine.modes_full[fine.free_dofs, 0]
+        assert phi @ fine.mass @ phi == pytest.approx(1.0, rel=1e-9)  # mass-normalised
+    for supports in ((Support(0.0),), (Support(0.0, vertical_stiffness=0.0, rotational_stiffness=1e9),)):
+        with pytest.raises(ModelError, match="mechanism"):
+            build_beam(BeamSpec(25.0, 40, e, i2, m, supports))
+    cantilever = build_beam(BeamSpec(25.0, 40, e, i2, m, (Support(0.0, rotational_stiffness=math.inf),)))
+    f1c = 1.875104**2 / (2 * math.pi * 25.0**2) * math.sqrt(e * i2 / m)  # clamped-free
+    assert cantilever.frequencies_hz[0] == pytest.approx(f1c, rel=1e-5)
