@@ -91,6 +91,19 @@ def _check_modules(modules: list[str]) -> None:
             raise VbiError(f"node module {module}: not installed in this environment")
 
 
+def _check_vehicle_names(loaded: object) -> None:
+    """Vehicle names become topic names (``/vehicles/<name>/imu``): ROS name tokens only."""
+    from vbi_ros.errors import ScenarioError
+    from vbi_ros.live.injection import NAME_TOKEN
+
+    for i, vehicle in enumerate(getattr(getattr(loaded, "scenario", None), "vehicles", [])):
+        name = vehicle.name
+        if name is not None and (not NAME_TOKEN.match(name) or len(name) > 64):
+            raise ScenarioError(f"vehicles[{i}].name = {name[:40]!r}: letters, digits and _, not "
+                                "starting with a digit, at most 64 characters (it becomes part of "
+                                "topic names in the node graph)")
+
+
 def run(args: argparse.Namespace) -> int:
     """Check the scenario, build the graph, check it, then run it (or print it with --dry-run).
 
@@ -104,7 +117,9 @@ def run(args: argparse.Namespace) -> int:
     from vbi_ros.scenario import load_scenario
     from vbi_ros.scenario.build import check_scenario
 
-    check_scenario(load_scenario(args.scenario))
+    loaded = load_scenario(args.scenario)
+    check_scenario(loaded)
+    _check_vehicle_names(loaded)
     graph = graph_for_scenario(
         args.scenario, rtf=args.rtf, duration=args.duration, record_bag=args.record,
         rerun=args.rerun, single_process=args.single_process, extra=args.overrides,

@@ -7,6 +7,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from vbi_ros.io.paths import named_output
+
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
@@ -45,7 +47,9 @@ def run(args: argparse.Namespace) -> int:
         for i in range(min(n, 5)):
             print(f"  run {i}: {run_parameters(sweep, i)}")
         return 0
-    output: Path = args.output or Path(sweep.model.name)
+    # Without -o the dataset folder is named after the sweep, and stays in the current folder
+    # whatever the name holds (../x, /abs/path).
+    output: Path = args.output or named_output(sweep.model.name, "", field="name")
     show = args.progress == "on" or (args.progress == "auto" and sys.stderr.isatty())
     report = run_sweep(sweep, output, workers=args.workers, scheduler=args.scheduler,
                        progress=show, overwrite=args.overwrite)
