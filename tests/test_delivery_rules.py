@@ -263,6 +263,30 @@ def test_a_vehicle_streams_from_its_join_time_not_a_filter_delay_before() -> Non
     assert firsts["axle_accelerometers"] >= join - 1e-12 and firsts["vehicle_state"] == pytest.approx(0.41)
 
 
+def test_vehicles_due_within_one_batch_each_join_at_their_own_start_time() -> None:
+    """Two vehicles 0.15 s apart, advanced in 0.2 s batches: the second joins at its start
+    (the nearest step), not at the end of the batch in which the first joined."""
+    from vbi_ros.scenario.build import vehicle_entry
+    from vbi_ros.scenario.vehicles import VehicleParameters
+    from pydantic import TypeAdapter
+
+    event, _cat = _event()
+    starts = {"first": 0.3193, "second": 0.4687}
+    for k, (name, start) in enumerate(starts.items()):
+        params = TypeAdapter(VehicleParameters).validate_python(
+            {"name": name, "model": "sprung_mass", "mass": 1000.0, "stiffness": 1.0e6,
+             "motion": {"direction": "left_to_right", "start_x": -5.0, "speed": 20.0}})
+        event.queue(vehicle_entry(params, 2 + k, 25.0), start)
+    event.start()
+    joined = {}
+    while event.t < 1.0:
+        for rec in event.advance(200).joined:
+            joined[rec.name] = rec
+    for name, start in starts.items():
+        assert abs(joined[name].join_time - start) <= 0.5 * event.dt + 1e-12, name
+        assert joined[name].start_time == start, name  # its motion was not shifted
+
+
 # -- publication windows ---------------------------------------------------------------------
 def test_window_chunker_hands_out_whole_windows_whatever_the_batching() -> None:
     from vbi_ros.live.chunks import WindowChunker

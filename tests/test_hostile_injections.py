@@ -140,6 +140,7 @@ def test_a_running_solver_counts_hostile_injections_and_carries_on(ros_domain_id
     plus a flood of 2 000 messages and 300 valid cars at once: the run reaches its duration,
     every bad message is counted, the admission limit holds and nothing is silently lost."""
     from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.duration import Duration
     from std_msgs.msg import String
 
     from conftest import SCENARIOS
@@ -149,7 +150,10 @@ def test_a_running_solver_counts_hostile_injections_and_carries_on(ros_domain_id
     killers = [injection(start_time=1e308), injection({**GOOD, "name": "../../bad name/with spaces!"}),
                '{"vehicle": ' + "[" * 200_000 + "]" * 200_000 + "}"]
     flood = ["not json"] * 2000
-    cars = [injection({**GOOD, "name": f"car_{k}"}, start_time=1.0 + 0.01 * k) for k in range(300)]
+    # Slow cars (2 m/s) stay in the event to the end, so the admission limit is a total here.
+    slow = {**GOOD["motion"], "speed": 2.0}  # type: ignore[dict-item]
+    cars = [injection({**GOOD, "name": f"car_{k}", "motion": slow}, start_time=1.0 + 0.01 * k)
+            for k in range(300)]
     with listener(ros_domain_id) as lst:
         lst.listen(DiagnosticArray, "/diagnostics", "diagnostics")
         lst.listen(String, "/ground_truth/vehicle_list", "latched")
@@ -159,8 +163,11 @@ def test_a_running_solver_counts_hostile_injections_and_carries_on(ros_domain_id
             "wait_for_nodes": "[test_listener]", "max_vehicles": 20})
         try:
             assert lst.wait_until(lambda: inject.get_subscription_count() >= 1, timeout=60)
-            for text in [*killers, *flood, *cars]:
+            sent = [*killers, *flood, *cars]
+            for k, text in enumerate(sent):
                 inject.publish(String(data=text))
+                if k % 500 == 499:  # the writer keeps 1000: never overwrite what is not yet acked
+                    assert inject.wait_for_all_acked(Duration(seconds=60))
             assert solver.wait(timeout=120) == 0
             done = lst.wait_until(lambda: any(
                 {kv.key: kv.value for kv in m.status[0].values}.get("sim_time") == "6.000000"
@@ -175,7 +182,7 @@ def test_a_running_solver_counts_hostile_injections_and_carries_on(ros_domain_id
     assert admitted == 20, out[-2000:]  # the admission limit (max_vehicles) held
     rejected = int(final["rejected_injections"])
     lost = int(final["injections_lost"]) + int(final["injections_dropped"])
-    # every message is accounted for: joined, rejected, or reported lost on the way
-    assert admitted + rejected + lost >= len(killers) + len(flood) + len(cars) - 1, final
-    assert rejected >= len(killers) + len(flood)
+    # every message is accounted for: joined or rejected (nothing was lost on the way)
+    assert lost == 0, final
+    assert admitted + rejected == len(sent), final
     assert out.count("vehicle injection rejected") <= 10  # rate-limited log

@@ -449,7 +449,7 @@ def test_single_process_failure_and_convention(ros_domain_id: int) -> None:
 def test_cli_missing_scenario_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli_main(["launch", "no_such_scenario.yaml"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "no such file" in err
+    assert err.count("\n") == 1 and "no such scenario file" in err
 
 
 def test_cli_bad_override_and_rerun(capsys: pytest.CaptureFixture[str]) -> None:

@@ -148,7 +148,7 @@ def test_random_traffic_ground_truth_matches_what_the_solver_received(ros_domain
         truth = sent[v["name"]]
         np.testing.assert_allclose(v["static_axle_loads"], truth["static_axle_loads"], rtol=1e-12)
         np.testing.assert_allclose(v["axle_spacing"], truth["axle_spacing"], rtol=1e-12)
-        assert v["arrival_time"] == pytest.approx(truth["arrival_time"], abs=2e-3)
+        assert v["arrival_time"] == pytest.approx(truth["arrival_time"], abs=2e-3), (v["name"], v["join_time"])
 
 
 def test_bad_injections_are_rejected_and_the_run_continues(ros_domain_id: int) -> None:

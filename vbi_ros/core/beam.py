@@ -317,7 +317,7 @@ def _low_modes_first(k: FloatArray, m: FloatArray) -> tuple[FloatArray, FloatArr
     except (np.linalg.LinAlgError, ValueError):  # K not positive definite: a mechanism
         return np.array([0.0]), np.zeros((k.shape[0], 1))
     mu, vecs = mu[::-1], vecs[:, ::-1]
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         lam = 1.0 / mu
     vecs = vecs * np.sqrt(np.abs(lam))[None, :]
     return lam, np.ascontiguousarray(vecs)
@@ -354,6 +354,11 @@ def build_beam(spec: BeamSpec) -> BeamModel:
     full_to_free[free_dofs] = np.arange(free_dofs.size)
     k_red = k_full[np.ix_(free_dofs, free_dofs)]
     m_red = m_full[np.ix_(free_dofs, free_dofs)]
+    for matrix, what in ((k_red, "stiffness (EI/a^3 terms)"), (m_red, "mass (rho*a terms)")):
+        if not np.all(np.isfinite(matrix)):
+            raise ModelError(f"bridge: the {what} matrix overflows float64 (EI = "
+                             f"{float(np.max(ei)):.3g} N·m², mass = {float(np.max(rho)):.3g} kg/m); "
+                             "check youngs_modulus, second_moment_of_area and mass_per_length")
     # K is ill-conditioned on fine meshes (cond ~ n^4): solving M v = μ K v (μ = 1/λ) gives the
     # low modes with a relative error of ε·cond(K) at worst, where the direct K v = λ M v loses
     # ε·λ_max/λ_1 (1e-8 on f1 at 100 elements, 1.8e-5 at 800; 6e-10 and 1.2e-6 this way). The

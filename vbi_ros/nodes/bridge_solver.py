@@ -104,6 +104,9 @@ RETIRE_TIMEOUT_S = 10.0
 """Wall seconds a departed vehicle's publishers wait for acknowledgements before destruction."""
 WALL_BUDGET_S = 0.02
 """Wall seconds one tick may spend publishing before it lets the executor run."""
+GRAPH_PERIOD_S = 1.0
+"""Wall seconds between reads of the ROS graph while streaming (new subscribers are paced from
+then on; a read of every topic costs a few milliseconds)."""
 FINISH_WAIT_S = 5.0
 """Wall seconds the node waits at the end for subscribers to take the last messages."""
 INBOX_MAX = 10_000
@@ -419,7 +422,7 @@ class BridgeSolver(Node):
     # ------------------------------------------------------------------ graph and gate
     def _refresh_graph(self) -> None:
         now = time.monotonic()
-        if self._started and now - self._graph_refreshed < 0.5:
+        if self._started and now - self._graph_refreshed < GRAPH_PERIOD_S:
             self._expire_probes(now)
             return
         self._graph_refreshed = now

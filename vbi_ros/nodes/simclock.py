@@ -4,7 +4,10 @@ rclpy's time source runs a callback for every ``/clock`` message. The bridge sol
 10 ms of sim time, so at 20× real time a node with ``use_sim_time`` would spend a third of a
 core on ticks it mostly overwrites. :func:`poll_sim_time` keeps rclpy's semantics — the node
 clock, its sim-time timers and its log stamps follow ``/clock`` — but reads only the latest tick
-every ``period_s`` of wall time. A node without ``use_sim_time`` is left alone.
+every ``period_s`` of wall time (default 50 ms: each executor wake-up costs about a millisecond
+of Python, and the vbi_ros nodes use their sim-time clock only for log and diagnostics stamps;
+the recorder dates messages from its own tick timeline). A node without ``use_sim_time`` is
+left alone.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from vbi_ros.nodes.polling import PolledGroup, take_all
 from vbi_ros.nodes.ros_support import wall_timer
 
 
-def poll_sim_time(node: Node, period_s: float = 0.01) -> bool:
+def poll_sim_time(node: Node, period_s: float = 0.05) -> bool:
     """Replace the node's per-tick ``/clock`` callback by a poll every ``period_s`` wall
     seconds; False (nothing changed) when ``use_sim_time`` is off."""
     source: Any = getattr(node, "_time_source", None)

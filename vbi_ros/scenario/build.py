@@ -168,6 +168,9 @@ def check_scenario(loaded: LoadedScenario) -> SimulationConfig:
         loaded = replace(loaded, scenario=scenario)
     config = build_config(loaded)
     check_run(config, memory=False)
+    from vbi_ros.core.simulate import check_time_step
+
+    check_time_step(config, config.options.dt)  # the live event steps at solver.dt
     return config
 
 
