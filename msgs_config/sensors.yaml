@@ -57,11 +57,15 @@ bridge:
     sensors:
       - {id: lvdt_l2, x_fraction: 0.5}
   axle_detectors:                       # optional group (default: these two detectors, no jitter)
-    type: std_msgs/msg/String           # JSON per wheel crossing: {detector, vehicle, wheel, t, x}
+    type: std_msgs/msg/String           # anonymous JSON per detection: {detector, t, x} (no vehicle, no wheel)
     topic: /bridge/axle_detections
     qos: sensor_stream
     unit: s                             # t = crossing time [s of sim time]
     timing_jitter: 1.0e-3               # s, Gaussian standard deviation (noise on)
+    miss_probability: 0.0               # probability that a wheel crossing is not reported (noise on)
+    false_rate: 0.0                     # false detections per s and detector, Poisson (noise on)
+    min_separation: 0.0                 # s, dead time: a crossing closer than this to the previous
+                                        # detection of the detector is merged into it (always)
     sensors:
       - {id: ad_left, x: 1.0}           # 1 m from the left support
       - {id: ad_right, x_from_right: 1.0}   # 1 m before the right support
@@ -118,6 +122,10 @@ ground_truth:
     type: std_msgs/msg/String                   # JSON, once at start-up: scenario, clock epoch
     topic: /ground_truth/run_info               # (ISO 8601 and ns), dt, clock period
     qos: latched
+  axle_detections:
+    type: std_msgs/msg/String                   # JSON truth of every detector event: {detector, vehicle,
+    topic: /ground_truth/axle_detections        # wheel, t, x, kind (detected|missed|merged|false), t_true}
+    qos: sensor_stream
 
 traffic:
   inject:

@@ -31,7 +31,7 @@ from vbi_ros.scenario import build_config, load_scenario
 from vbi_ros.scoring.bwim import axle_groups, score_bwim
 from vbi_ros.scoring.cost323 import Criterion, classify, classify_criterion
 from vbi_ros.scoring.driveby import detectability, score_driveby
-from vbi_ros.sensors.axle_detectors import AxleDetector, AxleDetectorArray, AxleEvent, crossing_times
+from vbi_ros.sensors.axle_detectors import AxleDetection, AxleDetector, AxleDetectorArray, AxleEvent, crossing_times
 from vbi_ros.sensors.catalogue import load_catalogue
 
 BENCH = Path(__file__).resolve().parents[1] / "scenarios" / "benchmarks"
@@ -72,12 +72,12 @@ def test_detector_events_independent_of_batching_and_seeded() -> None:
     t = np.linspace(0.0, 3.5, 351)
     wx = np.column_stack([-2.0 + 10.0 * t, -7.0 + 10.0 * t])
     dets = (AxleDetector("a", 1.0), AxleDetector("b", 24.0))
-    whole = AxleDetectorArray(dets, jitter=1e-3, seed=3).push(0, "v", t, wx)
+    whole = AxleDetectorArray(dets, jitter=1e-3, seed=3).process(t, {0: ("v", wx)})
     arr = AxleDetectorArray(dets, jitter=1e-3, seed=3)
-    parts = [e for lo in range(0, 351, 7) for e in arr.push(0, "v", t[lo:lo + 7], wx[lo:lo + 7])]
+    parts = [e for lo in range(0, 351, 7) for e in arr.process(t[lo:lo + 7], {0: ("v", wx[lo:lo + 7])})]
     assert sorted(whole, key=lambda e: (e.detector, e.wheel)) == sorted(parts, key=lambda e: (e.detector, e.wheel))
     assert len(whole) == 4
-    exact = {(e.detector, e.wheel): e.t for e in AxleDetectorArray(dets).push(0, "v", t, wx)}
+    exact = {(e.detector, e.wheel): e.t for e in AxleDetectorArray(dets).process(t, {0: ("v", wx)})}
     assert exact[("a", 0)] == pytest.approx(0.3) and exact[("b", 1)] == pytest.approx(3.1)
     assert all(abs(e.t - exact[(e.detector, e.wheel)]) < 5e-3 for e in whole)
     assert any(e.t != exact[(e.detector, e.wheel)] for e in whole)
@@ -119,7 +119,8 @@ def test_bwim_calibrated_influence_line_matrix_method(truck: Any, catalogue: Any
     result = simulate(replace(config, vehicles=(v0, heavy)))
     replay = Replay(result, config.beam, (v0.model, v0.model))
     known = [float(a) for a in v0.model.static_wheel_loads]
-    report = run_on_result(MosesBwim(influence_line="calibrated", calibration={"truck2": known}),
+    arrival = ground_truth_of_result(result)[0]["arrival_time"]  # the operator's log of the calibration run
+    report = run_on_result(MosesBwim(influence_line="calibrated", calibration=[{"t": arrival, "axle_loads": known}]),
                            replay, catalogue, noise=False)
     kinds = [r["kind"] for r in report.results]
     assert kinds == ["bwim_calibration", "bwim_influence_line", "bwim"], report.results
@@ -130,13 +131,17 @@ def test_bwim_calibrated_influence_line_matrix_method(truck: Any, catalogue: Any
 def test_bwim_separated_and_overlapping_vehicles(truck: Any, catalogue: Any) -> None:
     _, config, _ = truck
     v0 = config.vehicles[0]
-    far = replace(v0, name="far", motion=constant_speed(-60.0, Direction.LEFT_TO_RIGHT, 15.0))
-    near = replace(v0, name="near", motion=constant_speed(-20.0, Direction.LEFT_TO_RIGHT, 15.0))
+    far = replace(v0, name="far", motion=constant_speed(-80.0, Direction.LEFT_TO_RIGHT, 15.0))
+    # 15 m from truck2's rear axle to near's front axle: separable by the 9 m gap threshold
+    near = replace(v0, name="near", motion=constant_speed(-30.0, Direction.LEFT_TO_RIGHT, 15.0))
     result = simulate(replace(config, vehicles=(v0, near, far)))
     report = run_on_result(MosesBwim(), Replay(result, config.beam, (v0.model,) * 3), catalogue, noise=False)
-    by = {r["vehicle"]: r for r in report.results}
+    truth = {g["name"]: g["arrival_time"] for g in ground_truth_of_result(result)}
+    # detections are anonymous: the results are found by their arrival times
+    by = {name: min(report.results, key=lambda r: abs(r["t"] - t)) for name, t in truth.items()}
+    assert all(abs(by[n]["t"] - truth[n]) < 0.01 for n in truth)
     assert by["truck2"]["status"] == by["near"]["status"] == "multiple_presence"
-    assert by["near"]["other_vehicles"] == ["truck2"]
+    assert by["near"]["other_vehicles"] == [by["truck2"]["vehicle"]]
     assert by["far"]["status"] == "ok"
     assert abs(by["far"]["gross_weight"] / sum(v0.model.static_wheel_loads) - 1) < 0.01
     # Solved jointly, overlapping vehicles still weigh right (superposition on a linear beam).
@@ -202,7 +207,9 @@ def test_bag_without_needed_topics_is_one_clear_error(truck: Any, catalogue: Any
             if group == "accelerometers":
                 super().samples(group, *a)
 
-        def axle_event(self, event: AxleEvent) -> None: ...
+        def axle_detection(self, detection: AxleDetection) -> None: ...
+
+        def axle_truth(self, event: AxleEvent) -> None: ...
 
     sink = OnlyAccelerometers(tmp_path / "bag", catalogue, loaded.text)
     run_on_result(MosesBwim(), replay, catalogue, noise=False, extra_sinks=[sink])
@@ -229,7 +236,7 @@ class _Faulty:
             raise RuntimeError("boom")
         self.seen += 1
 
-    def on_axle_event(self, event: AxleEvent) -> None: ...
+    def on_axle_event(self, event: AxleDetection) -> None: ...
 
     def finish(self) -> None: ...
 

@@ -23,7 +23,7 @@ from vbi_ros.bag.msgdef import load_definition
 from vbi_ros.bag.writer import BagWriter, Provenance, TopicSpec
 from vbi_ros.nodes import messages
 from vbi_ros.nodes.serialize import ImuEncoder, bridge_imu_encoder, encode_channels, to_ns, vehicle_imu_encoder
-from vbi_ros.sensors.axle_detectors import AxleEvent
+from vbi_ros.sensors.axle_detectors import AxleDetection, AxleEvent
 from vbi_ros.sensors.catalogue import Catalogue
 from vbi_ros.simtime import DEFAULT_EPOCH_NS, format_epoch
 
@@ -95,8 +95,12 @@ class StreamBagSink:
                             self.epoch_ns + messages.to_ns(float(t[0])),
                             encode_channels(f"{name}/{kind.value}", channels, t, values, epoch_ns=self.epoch_ns))
 
-    def axle_event(self, event: AxleEvent) -> None:
-        self._write(self.catalogue.bridge.axle_detectors.topic, STRING_TYPE, event.t,
+    def axle_detection(self, detection: AxleDetection) -> None:
+        self._write(self.catalogue.bridge.axle_detectors.topic, STRING_TYPE, detection.t,
+                    messages.String(data=detection.to_json()))
+
+    def axle_truth(self, event: AxleEvent) -> None:
+        self._write(self.catalogue.ground_truth.axle_detections.topic, STRING_TYPE, event.t,
                     messages.String(data=event.to_json()))
 
     def vehicle(self, record: Mapping[str, Any]) -> None:

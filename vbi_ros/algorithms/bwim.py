@@ -1,7 +1,11 @@
 """Reference bridge weigh-in-motion: Moses' influence-line least squares (PHYSICS_NOTES §3).
 
-Per vehicle (axle events grouped by the vehicle name of the events, see
-:mod:`vbi_ros.sensors.axle_detectors`):
+Per vehicle: the anonymous axle detections (detector, time, position only) are grouped into
+vehicles from timing alone by :class:`~vbi_ros.algorithms.axle_grouping.AxleGrouper` (speed
+consistency between the two outermost detectors, spacing consistency, a gap threshold); the
+vehicles get ids ``veh0001``, ... in the order they are released. Detections it cannot explain
+are reported as ``bwim_unexplained_detections`` results; a vehicle with axles seen by one
+detector only says so (``one_sided_axles``).
 
 1. **Speed and spacings** from the two axle detectors A (hit first) and B at distance d:
    v = d / mean_i(t_B,i − t_A,i); each axle's reference time τ_i = mean(t_A,i, t_B,i − d/v);
@@ -16,8 +20,10 @@ Per vehicle (axle events grouped by the vehicle name of the events, see
    moments are computed alike); ``"calibrated"`` — the OBrien–Quilligan–Karoumi matrix method:
    the IL values on a grid (step ``calibration_step``, IL(0) = IL(L) = 0) solve, by least
    squares with a small second-difference smoothing, M_s(t_k) = Σ_i A_i·IL_s(x_i(t_k)) over the
-   runs of the calibration trucks (``calibration`` = {vehicle name: known axle loads [N]});
-   other vehicles wait until every calibration truck has been processed.
+   runs of the calibration trucks (``calibration`` = a list of ``{"t": arrival time [s],
+   "axle_loads": [N, ...]}``: the operator knows when the calibration truck crossed, not its
+   name in the data; the vehicle whose arrival is within ``calibration_time_tolerance`` of t is
+   the truck); other vehicles wait until every calibration truck has been processed.
 4. **Axle loads** A minimise Σ_s Σ_k (M_s(t_k) − Σ_i A_i·IL_s(x_i(t_k)))² over the samples
    while the vehicle is on the bridge (optional Tikhonov ``tikhonov``·mean(diag)); GVW = Σ A_i.
 
@@ -42,10 +48,15 @@ from numpy.typing import NDArray
 
 from vbi_ros.algorithms.base import AlgorithmContext, Requirement
 from vbi_ros.core.beam import BeamModel, build_beam
-from vbi_ros.sensors.axle_detectors import AxleEvent
+from vbi_ros.algorithms.axle_grouping import AxleGrouper, GroupedVehicle
+from vbi_ros.sensors.axle_detectors import AxleDetection
 from vbi_ros.sensors.probes import BridgeProbe
 
 FloatArray = NDArray[np.float64]
+
+
+DETECTION_LAG = 0.5
+"""s: detections may reach the algorithm this much after the strain samples of their time."""
 
 
 class InfluenceLineSource(str, Enum):
@@ -107,20 +118,16 @@ class AxleGeometry:
 
 @dataclass
 class TrackedVehicle:
-    """A vehicle seen by the axle detectors: crossing times and the geometry they give."""
+    """A vehicle found by the axle grouping: crossing times {detector: {axle: t}} and the
+    geometry they give."""
 
     name: str
     times: dict[str, dict[int, float]] = field(default_factory=dict)  # detector -> wheel -> t
     first_t: float = math.inf
     last_t: float = -math.inf
     geometry: AxleGeometry | None = None
-
-    def record(self, event: AxleEvent, detectors: Mapping[str, float], length: float) -> None:
-        """Add a crossing and update the speed/spacing estimate."""
-        self.times.setdefault(event.detector, {})[event.wheel] = event.t
-        self.first_t = min(self.first_t, event.t)
-        self.last_t = max(self.last_t, event.t)
-        self.geometry = axle_geometry(self, detectors, length)
+    paired_axles: int = 0
+    one_sided_axles: int = 0
 
 
 class _Buffer:
@@ -197,13 +204,24 @@ def axle_geometry(v: TrackedVehicle, detectors: Mapping[str, float], length: flo
     return AxleGeometry(direction, speed, np.array(tau), xa, length)
 
 
+def tracked(gv: GroupedVehicle, detectors: Mapping[str, float], length: float) -> TrackedVehicle:
+    """A grouped vehicle as a :class:`TrackedVehicle` with its geometry."""
+    v = TrackedVehicle(gv.id, {d: dict(per) for d, per in gv.times.items()}, gv.first_t, gv.last_t)
+    v.geometry = axle_geometry(v, detectors, length)
+    v.paired_axles = gv.paired_axles
+    v.one_sided_axles = gv.one_sided_axles
+    return v
+
+
 class MosesBwim:
     """Moses' BWIM with model or calibrated influence lines (see the module docstring)."""
 
     requires: ClassVar[tuple[str, ...]] = (Requirement.STRAIN.value, Requirement.AXLE_DETECTORS.value)
 
     def __init__(self, sensors: Sequence[str] | None = None, influence_line: str = "model",
-                 calibration: Mapping[str, Sequence[float]] | None = None,
+                 calibration: Sequence[Mapping[str, Any]] | None = None,
+                 calibration_time_tolerance: float = 1.0, gap_threshold: float = 9.0,
+                 min_speed: float = 3.0, max_speed: float = 50.0,
                  calibration_file: str | None = None, flexural_rigidity: float | None = None,
                  moment_factor: float | None = None, max_axle_spacing: float = 15.0,
                  margin: float = 0.5, baseline_window: float = 0.5, tikhonov: float = 0.0,
@@ -211,7 +229,15 @@ class MosesBwim:
                  calibration_smoothing: float = 1e-3) -> None:
         self.sensor_ids = tuple(sensors) if sensors is not None else None
         self.il_source = InfluenceLineSource(influence_line)
-        self.calibration = {str(k): [float(a) for a in v] for k, v in (calibration or {}).items()}
+        if isinstance(calibration, Mapping):
+            raise ValueError("calibration: expected a list of {'t': arrival time [s], 'axle_loads': [N, ...]} "
+                             "(detections are anonymous: a calibration truck is known by when it crossed), "
+                             f"got a mapping with keys {sorted(calibration)[:5]}")
+        self._cal_entries = [(float(c["t"]), [float(a) for a in c["axle_loads"]]) for c in (calibration or [])]
+        self.calibration: dict[str, list[float]] = {}  # vehicle id -> known loads, once found
+        self.calibration_time_tolerance = float(calibration_time_tolerance)
+        self.grouping = {"gap_threshold": float(gap_threshold), "min_speed": float(min_speed),
+                         "max_speed": float(max_speed)}
         self.calibration_file = calibration_file
         self.flexural_rigidity = flexural_rigidity
         self.moment_factor = moment_factor
@@ -229,6 +255,7 @@ class MosesBwim:
         self._cal_done: list[str] = []
         self._calibrated = False
         self._processed: set[str] = set()
+        self._cal_matched: set[int] = set()
 
     # ------------------------------------------------------------------ set-up
     def configure(self, context: AlgorithmContext) -> None:
@@ -270,7 +297,8 @@ class MosesBwim:
         self._buffers = {s.id: _Buffer() for s in sections}
         if self.il_source == InfluenceLineSource.CALIBRATED and self.calibration_file:
             self._load_calibration(Path(self.calibration_file))
-        if self.il_source == InfluenceLineSource.CALIBRATED and not self.calibration and not self._calibrated:
+        self.grouper = AxleGrouper(self.detectors, **self.grouping)
+        if self.il_source == InfluenceLineSource.CALIBRATED and not self._cal_entries and not self._calibrated:
             raise ValueError("influence_line='calibrated' needs 'calibration' trucks or a 'calibration_file'")
 
     def _load_calibration(self, path: Path) -> None:
@@ -292,11 +320,26 @@ class MosesBwim:
                 buf.add(t, values[:, j])
         self._process(final=False)
 
-    def on_axle_event(self, event: AxleEvent) -> None:
-        if event.vehicle in self._processed:
-            return
-        self._vehicles.setdefault(event.vehicle, TrackedVehicle(event.vehicle)).record(
-            event, self.detectors, self.length)
+    def on_axle_event(self, event: AxleDetection) -> None:
+        self.grouper.add(event)
+
+    def _group(self, now: float, final: bool) -> None:
+        """Vehicles the grouper can release at data time ``now``."""
+        for gv in self.grouper.poll(now, final):
+            v = tracked(gv, self.detectors, self.length)
+            self._vehicles[v.name] = v
+            if v.geometry is not None:
+                for k, (t_cal, loads) in enumerate(self._cal_entries):
+                    if abs(v.geometry.arrival - t_cal) <= self.calibration_time_tolerance \
+                            and k not in self._cal_matched:
+                        self._cal_matched.add(k)
+                        self.calibration[v.name] = loads
+        if self.grouper.unexplained:
+            self._results.append({"kind": "bwim_unexplained_detections", "t": self.grouper.unexplained[0].t,
+                                  "detections": [d.as_dict() for d in self.grouper.unexplained],
+                                  "message": "detections paired with no vehicle (false, or a vehicle one "
+                                             "detector missed, or not separable)"})
+            self.grouper.unexplained = []
 
     def finish(self) -> None:
         self._process(final=True)
@@ -320,6 +363,7 @@ class MosesBwim:
 
     def _process(self, final: bool) -> None:
         now = self._data_time()
+        self._group(now - DETECTION_LAG, final)
         while self._vehicles:
             pending = sorted(self._vehicles.values(), key=lambda v: self._window(v)[0])
             cluster = [pending[0]]
@@ -422,6 +466,7 @@ class MosesBwim:
                 "time_on_bridge": [g.arrival, g.exit], "residual_rms_relative": rel,
                 "sections": [s.id for s in self.sections], "influence_line": self.il_source.value,
                 "other_vehicles": [n_ for n_ in names if n_ != v.name],
+                "paired_axles": v.paired_axles, "one_sided_axles": v.one_sided_axles,
             })
 
     # ------------------------------------------------------------------ calibration (matrix method)
@@ -456,7 +501,7 @@ class MosesBwim:
         self._cal_done.append(v.name)
         self._results.append({"kind": "bwim_calibration", "vehicle": v.name, "t": g.arrival, "status": "ok",
                               "speed": g.speed, "axle_spacing": [float(a) for a in g.spacing]})
-        if all(n in self._cal_done for n in self.calibration):
+        if len(self._cal_done) >= len(self._cal_entries):
             self._solve_calibration()
 
     def _solve_calibration(self) -> None:

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vbi_ros.algorithms.base import Requirement, VehicleGroup, vehicle_group
-from vbi_ros.sensors.axle_detectors import AxleEvent
+from vbi_ros.sensors.axle_detectors import AxleDetection, AxleEvent
 from vbi_ros.sensors.catalogue import Catalogue
 from vbi_ros.sensors.stream import Samples
 
@@ -32,7 +32,8 @@ class TopicKind(str, Enum):
     BRIDGE_IMU = "bridge_imu"  # one accelerometer
     VEHICLE_IMU = "vehicle_imu"
     VEHICLE_AXLES = "vehicle_axles"
-    AXLE_EVENTS = "axle_events"
+    AXLE_EVENTS = "axle_events"  # anonymous detections (what algorithms see)
+    AXLE_TRUTH = "axle_truth"  # their ground truth (never given to algorithms)
     VEHICLE_LIST = "vehicle_list"
 
 
@@ -43,7 +44,7 @@ class VehicleItem:
     record: dict[str, Any]
 
 
-Item = Samples | AxleEvent | VehicleItem
+Item = Samples | AxleDetection | AxleEvent | VehicleItem
 
 
 @dataclass(frozen=True)
@@ -80,6 +81,7 @@ class MessageDecoder:
             else:
                 self._static[spec.topic.format(id=group)] = TopicRoute(TopicKind.BRIDGE_CHANNELS, group)
         self._static[br.axle_detectors.topic] = TopicRoute(TopicKind.AXLE_EVENTS)
+        self._static[catalogue.ground_truth.axle_detections.topic] = TopicRoute(TopicKind.AXLE_TRUTH)
         self._static[catalogue.ground_truth.vehicles_list.topic] = TopicRoute(TopicKind.VEHICLE_LIST)
         v = catalogue.vehicles
         self._vehicle = [(_template_regex(v.imu.topic), TopicKind.VEHICLE_IMU),
@@ -153,6 +155,8 @@ class MessageDecoder:
                                np.array([(_stamp(msg) - self.epoch_ns) * 1e-9]),
                                np.array([[float(msg.linear_acceleration.z), float(msg.angular_velocity.y)]]))]
         if kind == TopicKind.AXLE_EVENTS:
+            return [AxleDetection.from_json(str(msg.data))]
+        if kind == TopicKind.AXLE_TRUTH:
             return [AxleEvent.from_json(str(msg.data))]
         data = json.loads(str(msg.data))
         return [VehicleItem(data)] if isinstance(data, dict) else []

@@ -1,7 +1,10 @@
 """Reference drive-by (indirect) bridge-frequency identification (PHYSICS_NOTES §4).
 
-For each vehicle crossing (its on-bridge window from its axle-detector events: the
-instrumented axle from x = 0 to x = L at the detected speed), the spectrum of
+For each vehicle crossing (its on-bridge window from the anonymous axle detections, grouped
+into vehicles by timing (:class:`~vbi_ros.algorithms.axle_grouping.AxleGrouper`): the
+instrumented axle from x = 0 to x = L at the detected speed; the crossing is attributed to the
+instrumented vehicle whose own data stream covers the window, and is ``ambiguous`` when
+several do), the spectrum of
 
 * the **axle** acceleration (channel ``axle<k>`` of ``vehicles/<name>/axle_accelerometers``),
 * the **body** acceleration (``accel_z`` of ``vehicles/<name>/imu``), and
@@ -15,6 +18,8 @@ highest peak in the search band is taken as the first bridge frequency (paraboli
 interpolation between bins). The band is ``band_hz`` or, by default, 0.5–1.5 × the model's f1
 (1–30 Hz without a model). The uncertainty is the resolution the record allows, 1/T (T = time
 on the bridge); the peak sits within the shifted frequencies f_b ± v/(2L), also reported.
+An estimate within ``edge_fraction`` of the band width of either band edge is a failure
+(``status: band_edge``): the true peak is probably outside the band.
 """
 
 from __future__ import annotations
@@ -29,8 +34,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vbi_ros.algorithms.base import AlgorithmContext, Requirement, VehicleGroup, parse_vehicle_group
-from vbi_ros.algorithms.bwim import TrackedVehicle
-from vbi_ros.sensors.axle_detectors import AxleEvent
+from vbi_ros.algorithms.axle_grouping import AxleGrouper
+from vbi_ros.algorithms.bwim import DETECTION_LAG, TrackedVehicle, tracked
+from vbi_ros.sensors.axle_detectors import AxleDetection
 
 FloatArray = NDArray[np.float64]
 
@@ -95,7 +101,10 @@ class DriveByFrequency:
     def __init__(self, axle: int = 1, vehicle_frequency_hz: float | Mapping[str, float] | None = None,
                  body_frequency_hz: float | Mapping[str, float] | None = None,
                  band_hz: Sequence[float] | None = None, zero_pad: int = 16, vehicles: Sequence[str] | None = None,
-                 margin: float = 0.5, primary: str = "contact") -> None:
+                 margin: float = 0.5, primary: str = "contact", edge_fraction: float = 0.02,
+                 min_speed: float = 1.0, gap_threshold: float = 9.0) -> None:
+        self.edge_fraction = float(edge_fraction)
+        self.grouping = {"min_speed": float(min_speed), "gap_threshold": float(gap_threshold)}
         self.axle = int(axle)
         self.vehicle_frequency = vehicle_frequency_hz
         self.body_frequency = body_frequency_hz
@@ -114,6 +123,7 @@ class DriveByFrequency:
         self.length = context.bridge_length
         self.detectors = {d.id: d.x for d in context.axle_detectors}
         self.model_f1 = context.frequencies_hz[0] if context.frequencies_hz else None
+        self.grouper = AxleGrouper(self.detectors, **self.grouping)
         if self.band is None:
             self.band = (0.5 * self.model_f1, 1.5 * self.model_f1) if self.model_f1 else (1.0, 30.0)
 
@@ -138,11 +148,20 @@ class DriveByFrequency:
             self._body.setdefault(name, _Series()).add(t, values[:, channels.index("accel_z")])
         self._process(final=False)
 
-    def on_axle_event(self, event: AxleEvent) -> None:
-        if (self.only is not None and event.vehicle not in self.only) or event.vehicle in self._processed:
-            return
-        self._vehicles.setdefault(event.vehicle, TrackedVehicle(event.vehicle)).record(
-            event, self.detectors, self.length)
+    def on_axle_event(self, event: AxleDetection) -> None:
+        self.grouper.add(event)
+
+    def _owner(self, w: tuple[float, float]) -> tuple[str | None, list[str]]:
+        """The instrumented vehicle whose own stream covers the window ``w`` (None when
+        none or several do) and the candidates."""
+        names = sorted(n for n in set(self._axles) | set(self._body) if self.only is None or n in self.only)
+        cands = []
+        for name in names:
+            series = [x for x in (self._axles.get(name), self._body.get(name)) if x is not None]
+            t, _ = series[0].window(w[0], w[1])
+            if t.size >= 0.8 * (w[1] - w[0]) / max(np.median(np.diff(t)) if t.size > 1 else np.inf, 1e-9):
+                cands.append(name)
+        return (cands[0] if len(cands) == 1 else None), cands
 
     def finish(self) -> None:
         self._process(final=True)
@@ -158,25 +177,35 @@ class DriveByFrequency:
         entry, exit_ = (0.0, self.length) if g.direction > 0 else (self.length, 0.0)
         return g.time_at(entry, k), g.time_at(exit_, k)
 
+    def _data_time(self) -> float:
+        return max((x.latest for x in (*self._axles.values(), *self._body.values())), default=-math.inf)
+
     def _process(self, final: bool) -> None:
-        for name in list(self._vehicles):
-            v = self._vehicles[name]
+        for gv in self.grouper.poll(self._data_time() - DETECTION_LAG, final):
+            v = tracked(gv, self.detectors, self.length)
+            self._vehicles[v.name] = v
+        for key in list(self._vehicles):
+            v = self._vehicles[key]
             w = self._window(v)
-            series = [s for s in (self._axles.get(name), self._body.get(name)) if s is not None]
             if w is None:
-                if final:
-                    self._vehicles.pop(name)
-                    self._processed.add(name)
-                    self._results.append({"kind": "driveby", "vehicle": name, "t": v.first_t,
-                                          "status": "incomplete", "message": "fewer than two axle detections"})
+                self._vehicles.pop(key)
+                self._results.append({"kind": "driveby", "vehicle": None, "crossing": key, "t": v.first_t,
+                                      "status": "incomplete", "message": "fewer than two axle detections"})
                 continue
-            if not final and (not series or any(s.latest < w[1] + self.margin for s in series)):
+            series = [x for x in (*self._axles.values(), *self._body.values())]
+            if not final and (not series or max(x.latest for x in series) < w[1] + self.margin):
                 continue
-            self._vehicles.pop(name)
-            self._processed.add(name)
+            self._vehicles.pop(key)
+            name, cands = self._owner(w)
+            if name is None:
+                if cands or final:
+                    self._results.append({"kind": "driveby", "vehicle": None, "crossing": key, "t": w[0],
+                                          "status": "ambiguous" if cands else "no_data", "candidates": cands,
+                                          "message": "no single instrumented vehicle's data covers the crossing"})
+                continue
+            if self.only is not None and name not in self.only:
+                continue
             self._analyse(name, v, w)
-            self._axles.pop(name, None)
-            self._body.pop(name, None)
 
     def _analyse(self, name: str, v: TrackedVehicle, w: tuple[float, float]) -> None:
         assert v.geometry is not None and self.band is not None
@@ -213,6 +242,9 @@ class DriveByFrequency:
         out["f1_source"] = primary.value if primary else None
         if out["f1_hz"] is None:
             out["status"] = "no_data"
+        elif min(out["f1_hz"] - band[0], band[1] - out["f1_hz"]) <= self.edge_fraction * (band[1] - band[0]):
+            out["status"] = "band_edge"
+            out["message"] = "estimate at the edge of the search band: the peak is probably outside it"
         elif self.model_f1:
             out["error_vs_model_percent"] = (out["f1_hz"] - self.model_f1) / self.model_f1 * 100.0
         self._results.append(out)

@@ -44,7 +44,7 @@ from vbi_ros.core.simulate import SimulationResult
 from vbi_ros.core.stepper import StepBatch, VehicleBatch
 from vbi_ros.core.vehicle import VehicleModel
 from vbi_ros.errors import VbiError
-from vbi_ros.sensors.axle_detectors import AxleDetector, AxleDetectorArray, AxleEvent, crossing_times
+from vbi_ros.sensors.axle_detectors import AxleDetection, AxleDetector, AxleEvent, crossing_times, detector_array
 from vbi_ros.sensors.catalogue import Catalogue, load_catalogue
 from vbi_ros.sensors.stream import SensorStream
 
@@ -187,14 +187,21 @@ class Harness:
         self._call("on_samples", lambda: self.algorithm.on_samples(group, tuple(channels), tt, vv),
                    float(t[0]), who, group)
 
-    def axle_event(self, event: AxleEvent) -> None:
+    def axle_detection(self, detection: AxleDetection) -> None:
+        """An anonymous detection: passed to the algorithm."""
         if not self.configured:
             return
-        a, b = self._seen.get(event.vehicle, (event.t, event.t))
-        self._seen[event.vehicle] = (min(a, event.t), max(b, event.t))
         self.events_delivered += 1
-        self._call("on_axle_event", lambda: self.algorithm.on_axle_event(event), event.t, (event.vehicle,),
-                   "axle_detectors")
+        self._t = max(self._t, detection.t)
+        self._call("on_axle_event", lambda: self.algorithm.on_axle_event(detection), detection.t,
+                   self.vehicles_at(detection.t), "axle_detectors")
+
+    def axle_truth(self, event: AxleEvent) -> None:
+        """Ground truth of a detector event: not passed to the algorithm; only used to name
+        the vehicles on the bridge in failure reports."""
+        if event.vehicle:
+            a, b = self._seen.get(event.vehicle, (event.t, event.t))
+            self._seen[event.vehicle] = (min(a, event.t), max(b, event.t))
 
     def vehicle(self, record: Mapping[str, Any]) -> None:
         """Ground-truth records are not passed to the algorithm."""
@@ -268,9 +275,33 @@ class StreamSink(Protocol):
 
     def samples(self, group: str, channels: tuple[str, ...], t: FloatArray, values: FloatArray) -> None: ...
 
-    def axle_event(self, event: AxleEvent) -> None: ...
+    def axle_detection(self, detection: AxleDetection) -> None: ...
+
+    def axle_truth(self, event: AxleEvent) -> None: ...
 
     def vehicle(self, record: Mapping[str, Any]) -> None: ...
+
+
+class TruthCollector:
+    """A :class:`StreamSink` keeping the ground truth: vehicle records and the truth of every
+    axle-detector event (the offline ``/ground_truth/axle_detections``)."""
+
+    def __init__(self) -> None:
+        self.vehicles: list[dict[str, Any]] = []
+        self.axle_events: list[AxleEvent] = []
+
+    def samples(self, group: str, channels: tuple[str, ...], t: FloatArray, values: FloatArray) -> None: ...
+
+    def axle_detection(self, detection: AxleDetection) -> None: ...
+
+    def axle_truth(self, event: AxleEvent) -> None:
+        self.axle_events.append(event)
+
+    def vehicle(self, record: Mapping[str, Any]) -> None:
+        self.vehicles.append(dict(record))
+
+    def axle_truth_records(self) -> list[dict[str, object]]:
+        return [e.as_dict() for e in self.axle_events]
 
 
 # ------------------------------------------------------------------------------ batch results
@@ -340,8 +371,7 @@ def stream_result(replay: Replay, catalogue: Catalogue, sinks: Sequence[StreamSi
     """
     res, beam = replay.result, replay.beam
     stream = SensorStream(beam, catalogue, res.dt, seed, noise)
-    ad = catalogue.bridge.axle_detectors
-    detectors = AxleDetectorArray(detectors_of(catalogue, beam.length), ad.timing_jitter if noise else 0.0, seed)
+    detectors = detector_array(catalogue.bridge.axle_detectors, beam.length, noise, seed)
     for rec in ground_truth_of_result(res):
         for s in sinks:
             s.vehicle(rec)
@@ -361,9 +391,7 @@ def stream_result(replay: Replay, catalogue: Catalogue, sinks: Sequence[StreamSi
         batch = StepBatch(res.t[sl], u_full[sl][:, free], np.zeros((hi - lo, free.size)), a_full[sl][:, free], vb)
         bridge, per_vehicle = stream.process(batch, {i: v.speed[sl] for i, v in enumerate(res.vehicles)},
                                              {i: v.x[sl] for i, v in enumerate(res.vehicles)})
-        events = sorted((e for i, v in enumerate(res.vehicles) for e in detectors.push(i, v.name, res.t[sl],
-                                                                                        v.wheel_x[sl])),
-                        key=lambda e: (e.t, e.detector, e.vehicle, e.wheel))
+        events = detectors.process(res.t[sl], {i: (v.name, v.wheel_x[sl]) for i, v in enumerate(res.vehicles)})
         _deliver(sinks, bridge, {res.vehicles[i].name: g for i, g in per_vehicle.items()}, events)
 
 
@@ -382,8 +410,11 @@ def _deliver(sinks: Sequence[StreamSink], bridge: Iterable[Any], per_vehicle: Ma
             for s in sinks:
                 s.samples(g, smp.channels, smp.t, smp.values)
     for e in events:
+        detection = e.detection()
         for s in sinks:
-            s.axle_event(e)
+            if detection is not None:
+                s.axle_detection(detection)
+            s.axle_truth(e)
 
 
 def context_for(catalogue: Catalogue, beam: BeamModel | BeamSpec, source: str) -> AlgorithmContext:
@@ -487,9 +518,12 @@ def stream_bag(path: str | Path, catalogue: Catalogue, sinks: Sequence[StreamSin
                 elif isinstance(it, VehicleItem):
                     for s in sinks:
                         s.vehicle(it.record)
+                elif isinstance(it, AxleEvent):
+                    for s in sinks:
+                        s.axle_truth(it)
                 else:
                     for s in sinks:
-                        s.axle_event(it)
+                        s.axle_detection(it)
 
         for m in reader.messages(topics=list(routes)):
             route = routes[m.topic]
@@ -530,18 +564,14 @@ def run_on_bag(algorithm: MonitoringAlgorithm, path: str | Path, catalogue: Cata
 
 def ground_truth_from_bag(path: str | Path, catalogue: Catalogue | None = None) -> list[dict[str, Any]]:
     """The ``/ground_truth/vehicle_list`` records of a bag."""
-    records: list[dict[str, Any]] = []
+    return truth_from_bag(path, catalogue).vehicles
 
-    class _Collect:
-        def samples(self, *a: Any) -> None: ...
 
-        def axle_event(self, e: AxleEvent) -> None: ...
-
-        def vehicle(self, record: Mapping[str, Any]) -> None:
-            records.append(dict(record))
-
-    stream_bag(path, catalogue or load_catalogue(), [_Collect()])
-    return records
+def truth_from_bag(path: str | Path, catalogue: Catalogue | None = None) -> TruthCollector:
+    """The vehicle records and the axle-detection truth (``/ground_truth/axle_detections``) of a bag."""
+    collector = TruthCollector()
+    stream_bag(path, catalogue or load_catalogue(), [collector])
+    return collector
 
 
 def finite_or_none(x: float) -> float | None:
@@ -550,4 +580,5 @@ def finite_or_none(x: float) -> float | None:
 
 __all__ = ["BUILTIN", "Failure", "Harness", "Replay", "RunReport", "StreamSink", "context_for",
            "ground_truth_from_bag", "ground_truth_of_result", "load_algorithm", "replay_from_npz",
-           "run_on_bag", "run_on_event", "run_on_result", "stream_bag", "stream_event", "stream_result"]
+           "run_on_bag", "run_on_event", "run_on_result", "stream_bag", "stream_event", "stream_result",
+           "TruthCollector", "truth_from_bag"]

@@ -23,7 +23,7 @@ from vbi_ros.core.profile import check_coverage
 from vbi_ros.core.simulate import SimulationConfig, VehicleEntry, check_time_step
 from vbi_ros.core.stepper import CoupledStepper, StepBatch
 from vbi_ros.errors import ProfileError, ScenarioError
-from vbi_ros.sensors.axle_detectors import AxleDetector, AxleDetectorArray, AxleEvent
+from vbi_ros.sensors.axle_detectors import AxleDetection, AxleEvent, detector_array
 from vbi_ros.sensors.catalogue import Catalogue
 from vbi_ros.sensors.stream import Samples, SensorStream
 
@@ -59,7 +59,12 @@ class LiveBatch:
     vehicles: dict[int, list[Samples]]
     joined: list[VehicleRecord]
     left: list[VehicleRecord]
-    axle_events: list[AxleEvent] = field(default_factory=list)
+    axle_events: list[AxleEvent] = field(default_factory=list)  # ground truth of the detector events
+
+    @property
+    def axle_detections(self) -> list[AxleDetection]:
+        """What the axle detectors report (anonymous; misses and merges left out)."""
+        return [d for e in self.axle_events if (d := e.detection()) is not None]
 
 
 @dataclass(order=True)
@@ -80,10 +85,7 @@ class LiveEvent:
         self.leave_distance = leave_distance
         self.stepper = CoupledStepper(config.beam, config.profile, config.options)
         self.sensors = SensorStream(config.beam, catalogue, self.dt, seed, noise)
-        ad = catalogue.bridge.axle_detectors
-        self.axle_detectors = AxleDetectorArray(
-            tuple(AxleDetector(s.id, s.position(config.beam.length)) for s in ad.sensors),
-            ad.timing_jitter if noise else 0.0, seed)
+        self.axle_detectors = detector_array(catalogue.bridge.axle_detectors, config.beam.length, noise, seed)
         self._queue: list[_Queued] = []
         self._order = itertools.count()
         self._records: dict[int, VehicleRecord] = {}
@@ -229,9 +231,8 @@ class LiveEvent:
         fronts = {vid: self._entries[vid].motion.position(batch.t) for vid in batch.vehicles if vid in self._entries}
         bridge, vehicles = self.sensors.process(batch, speeds, fronts)
         names = {st.vehicle_id: st.name for st in self.stepper.vehicles}
-        axle_events = sorted((e for vid, vb in batch.vehicles.items() if vid in names
-                              for e in self.axle_detectors.push(vid, names[vid], batch.t, vb.wheel_x)),
-                             key=lambda e: (e.t, e.detector, e.vehicle, e.wheel))
+        axle_events = self.axle_detectors.process(
+            batch.t, {vid: (names[vid], vb.wheel_x) for vid, vb in batch.vehicles.items() if vid in names})
         if self._end is not None:
             end = self._end + 1e-9
             bridge = [_clip(s, end) for s in bridge]

@@ -38,7 +38,7 @@ from vbi_ros.launch.single_process import run_standalone
 from vbi_ros.nodes.qos import profile
 from vbi_ros.nodes.simclock import poll_sim_time
 from vbi_ros.nodes.ros_support import declare_clock_epoch, declare_float, declare_str, import_message_type, wall_timer
-from vbi_ros.sensors.axle_detectors import AxleEvent
+from vbi_ros.sensors.axle_detectors import AxleDetection, AxleEvent
 from vbi_ros.sensors.catalogue import load_catalogue
 
 NODE_NAME = "algorithm_runner"
@@ -102,8 +102,9 @@ class AlgorithmRunner(Node):
         static = [(t, r) for t, r in self.decoder._static.items()]  # noqa: SLF001 - same package family
         types = {TopicKind.BRIDGE_CHANNELS: "trajectory_msgs/msg/JointTrajectory",
                  TopicKind.BRIDGE_IMU: "sensor_msgs/msg/Imu", TopicKind.AXLE_EVENTS: "std_msgs/msg/String",
+                 TopicKind.AXLE_TRUTH: "std_msgs/msg/String",
                  TopicKind.VEHICLE_LIST: "std_msgs/msg/String"}
-        qos = {TopicKind.AXLE_EVENTS: cat.bridge.axle_detectors.qos,
+        qos = {TopicKind.AXLE_EVENTS: cat.bridge.axle_detectors.qos, TopicKind.AXLE_TRUTH: cat.ground_truth.axle_detections.qos,
                TopicKind.VEHICLE_LIST: cat.ground_truth.vehicles_list.qos}
         for name, route in static:
             self._subscribe(name, types[route.kind], route, qos.get(route.kind, "sensor_stream"))
@@ -133,9 +134,11 @@ class AlgorithmRunner(Node):
             if isinstance(it, VehicleItem):
                 self._vehicles.append(dict(it.record))
                 self._on_vehicle(it.record)
-            elif isinstance(it, AxleEvent):
+            elif isinstance(it, AxleDetection):
                 self._push(self.batcher.flush())
-                self.harness.axle_event(it)
+                self.harness.axle_detection(it)
+            elif isinstance(it, AxleEvent):
+                self.harness.axle_truth(it)
             elif it.t.size == 0:
                 continue
             elif it.t.size == 1:

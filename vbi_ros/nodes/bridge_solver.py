@@ -304,6 +304,9 @@ class BridgeSolver(Node):
         if ad.sensors:
             self._pubs[ad.topic] = self.create_publisher(String, ad.topic, profile(ad.qos))
             self._group_topic["axle_detectors"] = ad.topic
+            ad_truth = gt.axle_detections  # the truth pairing of the anonymous detections
+            self._pubs[ad_truth.topic] = self.create_publisher(String, ad_truth.topic, profile(ad_truth.qos))
+            self._group_topic["axle_truth"] = ad_truth.topic
         self._run_info_pub = self.create_publisher(String, gt.run_info.topic, profile(gt.run_info.qos))
         self._diag_pub = self.create_publisher(messages.DiagnosticArray, cat.diagnostics.topic,
                                                profile(cat.diagnostics.qos))
@@ -657,8 +660,12 @@ class BridgeSolver(Node):
                     self._queue_channels(topic, f"{name}/{samples.group}", samples)
         if "axle_detectors" in self._group_topic:
             topic = self._group_topic["axle_detectors"]
-            for event in batch.axle_events:  # one JSON String per wheel crossing
-                q.push(topic, to_ns(event.t), String(data=event.to_json()))
+            truth_topic = self._group_topic["axle_truth"]
+            for event in batch.axle_events:  # anonymous detection + its ground truth, JSON each
+                detection = event.detection()
+                if detection is not None:
+                    q.push(topic, to_ns(event.t), String(data=detection.to_json()))
+                q.push(truth_topic, to_ns(event.t), String(data=event.to_json()))
         for rec in batch.left:
             self._vehicle_names.pop(rec.vehicle_id, None)
             last = to_ns(float(batch.states.t[-1]))

@@ -95,13 +95,19 @@ class AxleDetectorPosition(_Strict):
 
 
 class AxleDetectorGroup(Topic):
-    """Axle detectors (:mod:`vbi_ros.sensors.axle_detectors`): one JSON event per wheel
-    crossing; Gaussian ``timing_jitter`` [s] (standard deviation, applied when noise is on)."""
+    """Axle detectors (:mod:`vbi_ros.sensors.axle_detectors`): one anonymous JSON detection
+    ``{detector, t, x}`` per reported event. Imperfections: Gaussian ``timing_jitter`` [s]
+    (standard deviation), ``miss_probability`` per crossing and ``false_rate`` [1/s per
+    detector] (these three when noise is on), ``min_separation`` [s] (dead time: a crossing
+    closer than this to the detector's previous detection is merged into it; always)."""
 
     type: str = "std_msgs/msg/String"
     topic: str = "/bridge/axle_detections"
     unit: str = "s"
     timing_jitter: NonNeg = 0.0
+    miss_probability: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = 0.0
+    false_rate: NonNeg = 0.0
+    min_separation: NonNeg = 0.0
     sensors: list[AxleDetectorPosition] = [AxleDetectorPosition(id="ad_left", x=1.0),
                                            AxleDetectorPosition(id="ad_right", x_from_right=1.0)]
 
@@ -133,6 +139,8 @@ class GroundTruth(_Strict):
     markers: MarkerTopic
     vehicles_list: Topic
     run_info: Topic = Topic(type="std_msgs/msg/String", topic="/ground_truth/run_info", qos="latched")
+    axle_detections: Topic = Topic(type="std_msgs/msg/String", topic="/ground_truth/axle_detections")
+    """Truth of every detector event (vehicle, wheel, kind: detected/missed/merged/false)."""
 
 
 class TrafficTopics(_Strict):
