@@ -75,7 +75,7 @@ def test_round_trip_is_exact(run: tuple[SimulationResult, str, Path]) -> None:
         assert set(npz.files) == set(result_arrays(result, text)) and npz["format"] == FORMAT
 
 
-@pytest.mark.parametrize("how", ["truncated", "garbage", "empty", "npy", "corrupt_member"])
+@pytest.mark.parametrize("how", ["truncated", "garbage", "empty", "npy", "corrupt_member", "corrupt_data"])
 def test_damaged_file_is_one_line(
     run: tuple[SimulationResult, str, Path], tmp_path: Path, how: str
 ) -> None:
@@ -94,11 +94,12 @@ def test_damaged_file_is_one_line(
         np.save(bad.with_suffix(".npy"), np.arange(3.0))
         bad.with_suffix(".npy").rename(bad)
         needle = "a single .npy array, not an .npz archive"
-    else:  # flip bytes inside the compressed data of 'beam_disp', keep the directory intact
+    else:  # flip bytes inside the .npy header or the data of 'beam_disp', keep the directory intact
         with zipfile.ZipFile(run[2]) as zf:
             info = zf.getinfo("beam_disp.npy")
         data = bytearray(good)
-        start = info.header_offset + 30 + len(info.filename) + len(info.extra) + 64
+        start = info.header_offset + 30 + len(info.filename) + len(info.extra) + \
+            (64 if how == "corrupt_member" else 4000)
         data[start : start + 32] = bytes(b ^ 0xFF for b in data[start : start + 32])
         bad.write_bytes(bytes(data))
         needle = "cannot read key 'beam_disp'"

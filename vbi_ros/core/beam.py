@@ -21,10 +21,10 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from vbi_ros.core import hermite
+from vbi_ros.core.linalg import generalized_eigh
 from vbi_ros.errors import ModelError, ScenarioError, field_error
 
 FloatArray = NDArray[np.float64]
@@ -251,12 +251,13 @@ class BeamModel:
         return tuple((int(fd[a]), int(a), int(b - a)) for a, b in zip(starts, ends) if b > a)
 
     @cached_property
-    def _stiffness_cho(self) -> tuple[FloatArray, bool]:
-        return scipy.linalg.cho_factor(self.stiffness)  # type: ignore[no-any-return]
+    def _stiffness_cho(self) -> FloatArray:
+        return np.linalg.cholesky(self.stiffness)  # lower L, K = L Lᵀ
 
     def static_solve(self, force_free: FloatArray) -> FloatArray:
         """Static displacement K⁻¹F for free-DOF loads (n_free,) or (n_free, n_cases)."""
-        return scipy.linalg.cho_solve(self._stiffness_cho, force_free)  # type: ignore[no-any-return]
+        low = self._stiffness_cho
+        return np.asarray(np.linalg.solve(low.T, np.linalg.solve(low, force_free)), dtype=np.float64)
 
     def bending_moment(self, u_full: FloatArray, nodal_average: bool = True) -> FloatArray:
         """Nodal bending moment EI·w'' [N·m] for displacements (..., n_dof) -> (..., n_nodes).
@@ -313,7 +314,7 @@ class BeamModel:
 def _low_modes_first(k: FloatArray, m: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Eigenvalues λ (ascending) and mass-normalised modes of K v = λ M v, from M v = μ K v."""
     try:
-        mu, vecs = scipy.linalg.eigh(m, k)
+        mu, vecs = generalized_eigh(m, k)
     except (np.linalg.LinAlgError, ValueError):  # K not positive definite: a mechanism
         return np.array([0.0]), np.zeros((k.shape[0], 1))
     mu, vecs = mu[::-1], vecs[:, ::-1]
@@ -349,7 +350,9 @@ def build_beam(spec: BeamSpec) -> BeamModel:
             elif k > 0:
                 k_full[dof, dof] += k
     fixed_dofs = np.array(sorted(set(fixed)), dtype=np.intp)
-    free_dofs = np.setdiff1d(np.arange(n_dof), fixed_dofs).astype(np.intp)
+    is_free = np.ones(n_dof, dtype=bool)
+    is_free[fixed_dofs] = False
+    free_dofs = np.flatnonzero(is_free).astype(np.intp)  # (np.setdiff1d pulls in numpy.ma: 0.1 s)
     full_to_free = np.full(n_dof, free_dofs.size, dtype=np.intp)
     full_to_free[free_dofs] = np.arange(free_dofs.size)
     k_red = k_full[np.ix_(free_dofs, free_dofs)]

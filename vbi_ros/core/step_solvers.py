@@ -32,9 +32,6 @@ from dataclasses import dataclass, replace
 from enum import Enum
 
 import numpy as np
-import scipy.linalg
-import scipy.sparse
-import scipy.sparse.linalg
 from numpy.typing import NDArray
 
 from vbi_ros.core import kernel
@@ -134,6 +131,9 @@ class ReferenceSolver:
                 block(c_parts, bi, vi, -ct * np.outer(nv, r))
                 block(c_parts, vi, bi, -ct * np.outer(r, nv))
                 f[bi] -= nv * (veh.static_wheel_loads[w] + load[w])
+
+        import scipy.sparse  # the reference path only: scipy costs ~0.4 s to import
+        import scipy.sparse.linalg
 
         def assemble(parts: list[_Triplets]) -> scipy.sparse.csc_matrix:
             rows, cols, vals = (np.concatenate(p) for p in zip(*parts))
@@ -284,7 +284,7 @@ def banded_factor(a: FloatArray, width: int | None = None) -> tuple[FloatArray, 
     A = ŨᵀD²Ũ with Ũ = D⁻¹U: (fwd, bwd, 1/D²) for :func:`vbi_ros.core.kernel.band_solve`.
     ``width``: the half-bandwidth p (default: that of ``a``)."""
     p = _band_width(a) if width is None else width
-    chol = np.asarray(scipy.linalg.cholesky_banded(_upper_band(a, p), lower=False), dtype=np.float64)
+    chol = _upper_band_cholesky(a, p)
     n = chol.shape[1]
     diag = chol[p]
     fwd = np.zeros((n, p))
@@ -294,6 +294,25 @@ def banded_factor(a: FloatArray, width: int | None = None) -> tuple[FloatArray, 
         fwd[off:, k] = chol[k, off:] / diag[:n - off]
         bwd[:n - (k + 1), k] = chol[p - 1 - k, k + 1:] / diag[:n - (k + 1)]
     return fwd, bwd, 1.0 / diag**2
+
+
+DENSE_CHOLESKY_MAX_DOFS = 1500
+"""Up to this size the band factor comes from numpy's dense Cholesky (some 50 ms at 1500 DOFs,
+and no scipy import); beyond it from scipy's banded Cholesky (O(n·p²))."""
+
+
+def _upper_band_cholesky(a: FloatArray, p: int) -> FloatArray:
+    """Upper Cholesky factor U (A = UᵀU) of a symmetric positive definite banded ``a`` in
+    upper banded storage ``chol[p + i - j, j] = U[i, j]``. The dense factor of a banded matrix
+    has no fill-in outside the band (its entries there are exact zeros), so both routes give
+    the same factor to round-off."""
+    n = a.shape[0]
+    if n > DENSE_CHOLESKY_MAX_DOFS:
+        import scipy.linalg
+
+        return np.asarray(scipy.linalg.cholesky_banded(_upper_band(a, p), lower=False), dtype=np.float64)
+    upper = np.linalg.cholesky(a).T
+    return _upper_band(upper, p)
 
 
 def _diagonals(a: FloatArray, width: int) -> FloatArray:
@@ -312,8 +331,8 @@ def _band_width(a: FloatArray) -> int:
 
 
 def _upper_band(a: FloatArray, width: int) -> FloatArray:
-    """Upper banded storage (scipy's ``ab[u + i - j, j] = a[i, j]``, u = ``width``) of a
-    symmetric matrix."""
+    """Upper banded storage (scipy's ``ab[u + i - j, j] = a[i, j]``, u = ``width``) of the
+    upper triangle of a matrix (a symmetric one, or a triangular factor)."""
     n = a.shape[0]
     band = np.zeros((width + 1, n))
     for d in range(width + 1):

@@ -25,9 +25,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
+from vbi_ros.core.linalg import generalized_eigh
 from vbi_ros.errors import ModelError, ScenarioError, field_error
 
 FloatArray = NDArray[np.float64]
@@ -291,7 +291,7 @@ def build_vehicle(spec: VehicleSpec, where: str = "vehicle") -> VehicleModel:
         raise field_error(ScenarioError, f"{where}.axles", [round(s, 3) for s in wheel_s],
                           "axles and tyres must be listed from the front to the rear of the vehicle")
     try:
-        eig = scipy.linalg.eigh(stiff, mass, eigvals_only=True)
+        eig = generalized_eigh(stiff, mass)[0]
     except np.linalg.LinAlgError as exc:
         raise ModelError(f"{where}: the mass matrix is singular ({exc}); every DOF needs mass") from exc
     if eig[0] <= 1e-9 * eig[-1]:

@@ -17,6 +17,7 @@ any present is a numeric scalar (they are recomputed from the arrays when needed
 
 from __future__ import annotations
 
+import tokenize
 import zipfile
 import zlib
 from collections.abc import Mapping
@@ -82,12 +83,14 @@ def result_arrays(result: SimulationResult, scenario_yaml: str = "") -> dict[str
 
 
 def save_result(result: SimulationResult, path: Path, scenario_yaml: str = "") -> None:
-    """Write ``result`` to ``path`` (.npz, compressed) atomically."""
+    """Write ``result`` to ``path`` (.npz) atomically. Stored, not deflated: float64 response
+    histories shrink by about 12 % under zlib, at the price of 0.3 s for E01 (four times
+    its physics); reading is faster too."""
     arrays = result_arrays(result, scenario_yaml)
 
     def write(tmp: Path) -> None:
         with tmp.open("wb") as fh:
-            np.savez_compressed(fh, **arrays)  # type: ignore[arg-type]
+            np.savez(fh, **arrays)  # type: ignore[arg-type]
 
     write_atomic(path, write, suffix=".npz")
 
@@ -99,7 +102,9 @@ BoolArray = npt.NDArray[np.bool_]
 
 _NPY_MAGIC = b"\x93NUMPY"
 _ZIP_MAGIC = b"PK"
-_READ_ERRORS = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error)
+# A damaged .npy header fails in ast.literal_eval (SyntaxError, tokenize.TokenError).
+_READ_ERRORS = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error, SyntaxError,
+                tokenize.TokenError)
 
 
 @dataclass(frozen=True, eq=False)

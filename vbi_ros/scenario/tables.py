@@ -12,7 +12,7 @@ import enum
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
+from numpy.typing import NDArray
 
 from vbi_ros.errors import ScenarioError, field_error
 
@@ -66,6 +66,48 @@ def table_properties(table: BridgeTable, length: float, field: str = "bridge.len
                           f"({lo:g}..{hi:g} m; tables: T 9..21 m, Y 17..31 m, SY 33..43 m)")
     data = np.array(_ROWS[table], dtype=np.float64)
     span = float(np.clip(length, lo, hi))
-    rho = float(PchipInterpolator(data[:, 0], data[:, 1])(span))
-    inertia = float(PchipInterpolator(data[:, 0], data[:, 2])(span))
+    rho = pchip(data[:, 0], data[:, 1], span)
+    inertia = pchip(data[:, 0], data[:, 2], span)
     return TableProperties(TABLE_YOUNGS_MODULUS, inertia, rho)
+
+
+def _pchip_slopes(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Node derivatives of the monotone cubic (Fritsch & Carlson 1980, with Fritsch & Butland's
+    weighted harmonic mean inside and the shape-preserving three-point rule at the ends, as
+    Moler's pchip and scipy's PchipInterpolator do)."""
+    h = np.diff(x)
+    m = np.diff(y) / h
+    if m.size == 1:
+        return np.array([m[0], m[0]])
+    d = np.zeros_like(y)
+    w1 = 2.0 * h[1:] + h[:-1]
+    w2 = h[1:] + 2.0 * h[:-1]
+    same = (np.sign(m[:-1]) == np.sign(m[1:])) & (m[:-1] != 0.0) & (m[1:] != 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inner = (w1 + w2) / (w1 / m[:-1] + w2 / m[1:])
+    d[1:-1] = np.where(same, inner, 0.0)
+
+    def edge(h0: float, h1: float, m0: float, m1: float) -> float:
+        e = ((2.0 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+        if np.sign(e) != np.sign(m0):
+            return 0.0
+        if np.sign(m0) != np.sign(m1) and abs(e) > 3.0 * abs(m0):
+            return 3.0 * m0
+        return float(e)
+
+    d[0] = edge(h[0], h[1], m[0], m[1])
+    d[-1] = edge(h[-1], h[-2], m[-1], m[-2])
+    return d
+
+
+def pchip(x: NDArray[np.float64], y: NDArray[np.float64], at: float) -> float:
+    """Monotone piecewise-cubic Hermite interpolation of the samples ``(x, y)`` (``x``
+    strictly increasing, at least two points) at ``at`` in ``[x[0], x[-1]]``. numpy only:
+    scipy.interpolate costs a third of a second to import, more than a whole E01 run."""
+    d = _pchip_slopes(x, y)
+    k = int(np.clip(np.searchsorted(x, at, side="right") - 1, 0, x.size - 2))
+    h = float(x[k + 1] - x[k])
+    t = (at - float(x[k])) / h
+    h00, h10 = (1 + 2 * t) * (1 - t) ** 2, t * (1 - t) ** 2
+    h01, h11 = t * t * (3 - 2 * t), t * t * (t - 1)
+    return float(h00 * y[k] + h10 * h * d[k] + h01 * y[k + 1] + h11 * h * d[k + 1])
