@@ -25,6 +25,9 @@ if ! .venv/bin/python -c "import sys; from vbi_ros.core import kernel; sys.exit(
     .venv/bin/vbi-ros simulate scenarios/e01_example.yaml -o "$warm_out/warm.npz" >/dev/null
     rm -rf "$warm_out"
 fi
+# Byte-compile the package: where PYTHONDONTWRITEBYTECODE is set, every run would otherwise
+# compile its ~150 modules again (about 0.4 s). A .pyc older than its source is ignored.
+.venv/bin/python -m compileall -q -j 0 vbi_ros >/dev/null
 # Rerun's CLI sends usage analytics unless told not to.
 CI=1 .venv/bin/rerun analytics disable >/dev/null 2>&1 || true
 echo "vbi_ros installed in $(pwd)/.venv (run: .venv/bin/vbi-ros --help)"
