@@ -86,3 +86,34 @@ def test_table_pchip_is_scipys_pchip() -> None:
     for span, rho, inertia in rows:  # the tabulated spans are reproduced exactly
         props = table_properties(BridgeTable.Y, float(span))
         assert (props.mass_per_length, props.second_moment_of_area) == pytest.approx((rho, inertia), rel=1e-15)
+
+
+@pytest.mark.parametrize("module", ["vbi_ros.nodes.bridge_solver", "vbi_ros.nodes.traffic"])
+def test_live_nodes_load_no_scipy_or_mcap(module: str) -> None:
+    code = (f"import sys, json; import {module}\n"
+            "print(json.dumps(sorted({m.split('.')[0] for m in sys.modules} & "
+            "{'scipy', 'numba', 'mcap', 'pandas', 'matplotlib', 'pyarrow', 'rerun'})))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == []
+
+
+def test_numpy_antialias_design_is_scipys_firwin() -> None:
+    import scipy.signal
+
+    from vbi_ros.sensors.sampling import lowpass_taps
+
+    for numtaps, cutoff, fs in [(11, 100.0, 1000.0), (331, 225.0, 1000.0), (1001, 45.0, 2000.0), (65, 300.0, 1000.0)]:
+        ref = scipy.signal.firwin(numtaps, cutoff, fs=fs, window="hamming")
+        np.testing.assert_allclose(lowpass_taps(numtaps, cutoff, fs), ref, rtol=0, atol=1e-15 * np.abs(ref).max())
+
+
+def test_stdlib_normal_functions_are_scipys() -> None:
+    import scipy.special
+
+    from vbi_ros.traffic.random_traffic import ndtr, ndtri
+
+    for x in np.linspace(-8.0, 8.0, 801):
+        assert ndtr(float(x)) == pytest.approx(float(scipy.special.ndtr(x)), rel=1e-13, abs=1e-300)
+    for p in np.linspace(1e-12, 1 - 1e-12, 801):
+        assert ndtri(float(p)) == pytest.approx(float(scipy.special.ndtri(p)), rel=1e-14, abs=1e-14)
+    assert ndtri(0.0) == -np.inf and ndtri(1.0) == np.inf

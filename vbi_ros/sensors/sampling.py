@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.signal
 from numpy.typing import NDArray
 
 from vbi_ros.errors import ScenarioError, field_error
@@ -37,7 +36,17 @@ def antialias_taps(rate: float, dt: float) -> FloatArray | None:
     transition = (0.5 - PASS_FRACTION) * rate
     numtaps = int(math.ceil(3.3 * fs / transition)) | 1
     cutoff = 0.5 * (PASS_FRACTION + 0.5) * rate  # centre of the transition band
-    return scipy.signal.firwin(numtaps, cutoff, fs=fs, window="hamming")  # type: ignore[no-any-return]
+    return lowpass_taps(numtaps, cutoff, fs)
+
+
+def lowpass_taps(numtaps: int, cutoff: float, fs: float) -> FloatArray:
+    """Windowed-sinc linear-phase low-pass FIR (Hamming window, unit gain at 0 Hz): the
+    design of scipy.signal.firwin(numtaps, cutoff, fs=fs, window="hamming"), in numpy
+    (scipy.signal costs a node about 0.4 s of start-up). ``cutoff`` [Hz] is the -6 dB point."""
+    band = 2.0 * cutoff / fs  # cutoff as a fraction of the Nyquist frequency
+    m = np.arange(numtaps) - 0.5 * (numtaps - 1)
+    taps = band * np.sinc(band * m) * np.hamming(numtaps)
+    return np.asarray(taps / taps.sum(), dtype=np.float64)
 
 
 class StreamResampler:

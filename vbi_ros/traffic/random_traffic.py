@@ -28,11 +28,11 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from statistics import NormalDist
 from types import MappingProxyType
 from typing import Any, Literal
 
 import numpy as np
-from scipy.special import ndtr, ndtri
 
 from vbi_ros.errors import ScenarioError
 from vbi_ros.scenario.build import vehicle_entry
@@ -50,6 +50,23 @@ def _finite(name: str, value: float) -> float:
     if not math.isfinite(v):
         raise ScenarioError(f"{name} = {value!r}: must be finite")
     return v
+
+
+_STANDARD_NORMAL = NormalDist()
+
+
+def ndtr(x: float) -> float:
+    """Standard normal CDF Φ(x) (stdlib: scipy.special costs a node 0.4 s of start-up)."""
+    return 0.5 * math.erfc(-x / math.sqrt(2.0))
+
+
+def ndtri(p: float) -> float:
+    """Inverse of Φ; ±inf at p = 0 and 1 (as scipy.special.ndtri)."""
+    if p <= 0.0:
+        return -math.inf
+    if p >= 1.0:
+        return math.inf
+    return _STANDARD_NORMAL.inv_cdf(p)
 
 
 @dataclass(frozen=True)
