@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,6 +26,28 @@ from vbi_ros.core.vehicle import VehicleModel
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
+
+
+class ContactModel(Enum):
+    """The tyre–road contact law (scenario ``solver.contact``).
+
+    ``LINEAR`` (default, VBI-2D): the tyre is a linear spring–damper that stays attached to
+    the surface, so its force can go negative (tension); lift-off is only reported.
+    ``UNILATERAL``: a wheel whose force would be negative is released (0 N, it leaves the
+    surface) and re-engages when it comes back down onto the surface
+    (:class:`~vbi_ros.core.stepper.CoupledStepper`, fast solver only).
+    """
+
+    LINEAR = "linear"
+    UNILATERAL = "unilateral"
+
+
+def wheel_gap(model_rows_q: FloatArray, surface: FloatArray, static_loads: FloatArray,
+              tyre_stiffness: FloatArray) -> FloatArray:
+    """Height [m] of each wheel's undeformed tyre above the surface: g = r·q − z − P/k_t
+    (positive up: the wheel is in the air when g > 0; the linear tyre's spring force is
+    −k_t·g). ``model_rows_q`` = r·q [m] (DOFs from static equilibrium), ``surface`` z [m]."""
+    return np.asarray(model_rows_q - surface - static_loads / tyre_stiffness, dtype=np.float64)
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from vbi_ros.core import kernel
 from vbi_ros.core.beam import BeamModel
 from vbi_ros.core.contact import wheel_positions
+from vbi_ros.core.liftoff import LiftoffReport, detect_liftoff
 from vbi_ros.core.motion import Direction, Motion
 from vbi_ros.core.profile import RoadProfile, check_coverage, vbi2d_profile
 from vbi_ros.core.step_solvers import banded_factor
@@ -90,6 +91,9 @@ class VehicleResult:
     wheel_profile: FloatArray
     wheel_on_beam: NDArray[np.bool_]
     contact_force: FloatArray
+    wheel_airborne: NDArray[np.bool_] | None = None
+    """(n_t, n_wheels): released by the unilateral contact (0 N, in the air); ``None`` or all
+    False with the linear contact."""
 
 
 @dataclass(frozen=True)
@@ -112,6 +116,12 @@ class SimulationResult:
     beam_disp_static: FloatArray
     beam_bm_static: FloatArray
     vehicles: tuple[VehicleResult, ...]
+
+    def liftoff(self) -> tuple[LiftoffReport, ...]:
+        """Wheel lift-off of each vehicle (:func:`~vbi_ros.core.liftoff.detect_liftoff`: per
+        wheel the first time [s], the total duration [s] and the intervals in which the
+        contact force is negative or the wheel is airborne)."""
+        return tuple(detect_liftoff(self.t, v.contact_force, v.wheel_airborne) for v in self.vehicles)
 
 
 def exit_time(entry: VehicleEntry, beam_length: float) -> float:
@@ -286,7 +296,8 @@ def _simulate(config: SimulationConfig,
     bv = np.concatenate([b.beam_v for b in batches])
     ba = np.concatenate([b.beam_a for b in batches])
     rec = [{name: np.concatenate([getattr(b.vehicles[vid], name) for b in batches])
-            for name in ("q", "qd", "qdd", "wheel_x", "wheel_profile", "wheel_on_beam", "contact_force")}
+            for name in ("q", "qd", "qdd", "wheel_x", "wheel_profile", "wheel_on_beam", "contact_force",
+                         "wheel_airborne")}
            for vid in ids]
     u_full = beam.expand(bu)
     vel_full = beam.expand(bv)
@@ -303,7 +314,7 @@ def _simulate(config: SimulationConfig,
             wheel_bodies=v.model.wheel_bodies,
             x=v.motion.position(t), speed=v.motion.speed(t), direction=int(v.motion.direction),
             wheel_x=r["wheel_x"], wheel_profile=r["wheel_profile"], wheel_on_beam=r["wheel_on_beam"],
-            contact_force=r["contact_force"],
+            contact_force=r["contact_force"], wheel_airborne=r["wheel_airborne"],
         ))
     return SimulationResult(
         t=t, dt=dt, beam_length=beam.length, beam_x=beam.node_x, beam_supports_x=beam.support_x,

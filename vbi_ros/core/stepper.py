@@ -25,6 +25,24 @@ Solvers (``StepperOptions.solver``): :attr:`SolverKind.FAST` (default) runs each
 contact data precomputed for the whole batch; :attr:`SolverKind.REFERENCE` takes one Python
 step at a time with the assemble-and-solve :class:`~vbi_ros.core.step_solvers.ReferenceSolver`
 (the independent check). Both give the same states to round-off.
+
+Contact (``StepperOptions.contact``, :class:`~vbi_ros.core.contact.ContactModel`): the
+default ``LINEAR`` tyre is VBI-2D's bilateral spring–damper (its force may go negative; the
+runs are bit-identical to those before the option existed). ``UNILATERAL`` adds a per-step
+active-set check on the fast path: a batch is first run linearly in the kernel and accepted
+up to the first step with a negative contact force; from there steps are taken one at a time.
+In such a step a wheel whose force would be negative is **released** and the step re-solved
+(repeated until no engaged wheel is in tension; a wheel released within a step stays
+released for that step), and a released wheel **re-engages** at the start of a step whose
+trial solution puts it on or below the surface (gap g = r·q − z − P/k_t ≤ 0, z the road +
+bridge surface under it, :func:`~vbi_ros.core.contact.wheel_gap`). A released wheel
+carries exactly 0 N, puts nothing on the bridge and is flagged in ``VehicleBatch.wheel_airborne``.
+The release is exact within the Newmark scheme: the implicit step enforces the equations of
+motion at the end of the step only, so the released wheel is given a virtual rigid road
+(off the bridge, ḣ = 0) whose height is solved for (affine, from |R| + 1 kernel calls) so that
+its tyre force at the end of the step is zero — the same equations as with the tyre removed.
+Once no wheel is released the linear batch run resumes. The reference solver and the
+iterative procedures have no unilateral mode (a :class:`~vbi_ros.errors.ScenarioError`).
 """
 
 from __future__ import annotations
@@ -37,11 +55,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vbi_ros.core.beam import BeamModel
-from vbi_ros.core.contact import VehicleContacts, batch_contacts, contact_forces, vehicle_contacts
+from vbi_ros.core.contact import (ContactBatch, ContactModel, VehicleContacts, batch_contacts, contact_forces,
+                                  vehicle_contacts, wheel_gap)
 from vbi_ros.core.motion import Motion
 from vbi_ros.core.newmark import NewmarkConstants
 from vbi_ros.core.profile import RoadProfile
-from vbi_ros.core.step_solvers import FastSolver, ReferenceSolver, SolverKind, StepInput
+from vbi_ros.core.step_solvers import FastBatch, FastSolver, ReferenceSolver, SolverKind, StepInput, VehicleSet
 from vbi_ros.core.vehicle import VehicleModel
 from vbi_ros.errors import ScenarioError, SolverError, field_error
 
@@ -63,6 +82,7 @@ class StepperOptions:
     vbi2d_compatible: bool = False
     solver: SolverKind = SolverKind.FAST
     interaction: bool = True
+    contact: ContactModel = ContactModel.LINEAR
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.dt) and self.dt > 0):
@@ -70,6 +90,12 @@ class StepperOptions:
         if not (self.gamma >= 0.5 and self.beta >= 0.25 * (0.5 + self.gamma) ** 2 - 1e-12):
             raise field_error(ScenarioError, "solver.newmark", (self.gamma, self.beta),
                               "needs gamma >= 0.5 and beta >= (gamma + 0.5)²/4 for unconditional stability")
+        if not isinstance(self.contact, ContactModel):
+            raise field_error(ScenarioError, "solver.contact", self.contact,
+                              "must be one of " + ", ".join(c.value for c in ContactModel))
+        if self.contact == ContactModel.UNILATERAL and self.solver != SolverKind.FAST:
+            raise field_error(ScenarioError, "solver.contact", self.contact.value,
+                              "unilateral contact runs on the fast solver only; set solver.solver: fast")
 
 
 @dataclass
@@ -85,6 +111,8 @@ class VehicleState:
     qdd: FloatArray
     contacts: VehicleContacts | None = None
     contact_force: FloatArray = field(default_factory=lambda: np.zeros(0))
+    airborne: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    """Wheels released by the unilateral contact (n_wheels,); all False in linear mode."""
 
     def has_left(self, beam_length: float, t: float) -> bool:
         """True once every wheel is past the far end of the bridge."""
@@ -103,12 +131,15 @@ class VehicleBatch:
     wheel_profile: FloatArray
     wheel_on_beam: NDArray[np.bool_]
     contact_force: FloatArray
+    wheel_airborne: NDArray[np.bool_] | None = None
+    """(n, n_wheels): wheels released by the unilateral contact (0 N); ``None``: not recorded."""
 
     @classmethod
     def empty(cls, n: int, n_dof: int, n_wheels: int) -> VehicleBatch:
         return cls(np.empty((n, n_dof)), np.empty((n, n_dof)), np.empty((n, n_dof)),
                    np.empty((n, n_wheels)), np.empty((n, n_wheels)),
-                   np.zeros((n, n_wheels), dtype=bool), np.empty((n, n_wheels)))
+                   np.zeros((n, n_wheels), dtype=bool), np.empty((n, n_wheels)),
+                   np.zeros((n, n_wheels), dtype=bool))
 
     def store(self, k: int, st: VehicleState) -> None:
         assert st.contacts is not None
@@ -117,6 +148,8 @@ class VehicleBatch:
         self.wheel_profile[k] = st.contacts.h
         self.wheel_on_beam[k] = st.contacts.on_beam
         self.contact_force[k] = st.contact_force
+        if self.wheel_airborne is not None and st.airborne.size == self.wheel_airborne.shape[1]:
+            self.wheel_airborne[k] = st.airborne
 
 
 @dataclass(frozen=True)
@@ -181,7 +214,8 @@ class CoupledStepper:
         self._next_id += 1
         n = model.n_dof
         state = VehicleState(vid, name or f"vehicle{vid}", model, motion,
-                             np.zeros(n), np.zeros(n), np.zeros(n))
+                             np.zeros(n), np.zeros(n), np.zeros(n),
+                             airborne=np.zeros(model.n_wheels, dtype=bool))
         self._vehicles[vid] = state
         if self._started:
             con = self._contacts(state, self.t, self.t)
@@ -278,9 +312,14 @@ class CoupledStepper:
         def stacked(attr: str) -> FloatArray:
             return np.concatenate([getattr(st, attr) for st in states] or [np.zeros(0)])
 
-        out = fast.advance(vset, con, (self.beam_u, self.beam_v, self.beam_a),
-                           (stacked("q"), stacked("qd"), stacked("qdd")),
-                           opts.include_slope_term, opts.interaction)
+        beam_state = (self.beam_u, self.beam_v, self.beam_a)
+        vehicle_state = (stacked("q"), stacked("qd"), stacked("qdd"))
+        air: NDArray[np.bool_] | None = None
+        if opts.contact == ContactModel.UNILATERAL:
+            released = np.concatenate([st.airborne for st in states] or [np.zeros(0, dtype=bool)])
+            out, air = self._unilateral_batch(fast, vset, con, beam_state, vehicle_state, released)
+        else:
+            out = fast.advance(vset, con, beam_state, vehicle_state, opts.include_slope_term, opts.interaction)
         last = n - 1 if out.failed < 0 else out.failed
         recs: dict[int, VehicleBatch] = {}
         if last >= 0:
@@ -294,12 +333,133 @@ class CoupledStepper:
                 st.q, st.qd, st.qdd = (a[last, dof].copy() for a in (out.q, out.qd, out.qdd))
                 st.contacts = con.vehicle(last, lo, hi, int(st.motion.direction))
                 st.contact_force = out.force[last, lo:hi].copy()
+                if air is not None:
+                    st.airborne = air[last, lo:hi].copy()
             recs[st.vehicle_id] = VehicleBatch(out.q[:, dof], out.qd[:, dof], out.qdd[:, dof],
                                                con.x[:, lo:hi], con.h[:, lo:hi], con.on_beam[:, lo:hi],
-                                               out.force[:, lo:hi])
+                                               out.force[:, lo:hi],
+                                               air[:, lo:hi] if air is not None else np.zeros((n, hi - lo), dtype=bool))
         if out.failed >= 0:
             self._check_finite(states)
         return StepBatch(times[1:], out.beam_u, out.beam_v, out.beam_a, recs)
+
+    def _unilateral_batch(self, fast: FastSolver, vset: VehicleSet, con: ContactBatch,
+                          beam_state: tuple[FloatArray, FloatArray, FloatArray],
+                          vehicle_state: tuple[FloatArray, FloatArray, FloatArray],
+                          released: NDArray[np.bool_]) -> tuple[FastBatch, NDArray[np.bool_]]:
+        """The steps of ``con`` with unilateral contact (see the module docstring): linear
+        kernel runs accepted up to the first tension, active-set steps one at a time while a
+        wheel is released. Returns the batch and the released flags (n, W)."""
+        opts = self.options
+        n, n_w = con.x.shape
+        nb, n_v = self.beam.n_free, int(vset.offsets[-1])
+        out = FastBatch(np.empty((n, nb)), np.empty((n, nb)), np.empty((n, nb)), np.empty((n, n_v)),
+                        np.empty((n, n_v)), np.empty((n, n_v)), np.empty((n, n_w)), -1)
+        air = np.zeros((n, n_w), dtype=bool)
+        bstate = tuple(np.array(a, dtype=np.float64) for a in beam_state)
+        vstate = tuple(np.array(a, dtype=np.float64) for a in vehicle_state)
+        rel = np.array(released, dtype=bool)
+        failed = -1
+        s = 0
+
+        def keep(part: FastBatch, rows: slice, at: int, k: int) -> None:
+            for name in ("beam_u", "beam_v", "beam_a", "q", "qd", "qdd", "force"):
+                getattr(out, name)[at:at + k] = getattr(part, name)[rows]
+
+        while s < n:
+            if not rel.any():
+                part = fast.advance(vset, _contact_slice(con, s, n), bstate, vstate,  # type: ignore[arg-type]
+                                    opts.include_slope_term, opts.interaction)
+                valid = n - s if part.failed < 0 else part.failed + 1
+                tension = np.flatnonzero((part.force[:valid] < 0.0).any(axis=1))
+                k = valid if tension.size == 0 else int(tension[0])
+                if k > 0:
+                    keep(part, slice(0, k), s, k)
+                    bstate = tuple(a[k - 1].copy() for a in (part.beam_u, part.beam_v, part.beam_a))
+                    vstate = tuple(a[k - 1].copy() for a in (part.q, part.qd, part.qdd))
+                    s += k
+                if part.failed >= 0 and tension.size == 0:
+                    failed = s - 1
+                    break
+                if tension.size == 0:
+                    continue
+            step, rel = self._unilateral_step(fast, vset, _contact_slice(con, s, s + 1), bstate, vstate, rel)
+            keep(step, slice(0, 1), s, 1)
+            air[s] = rel
+            bstate = tuple(a[0].copy() for a in (step.beam_u, step.beam_v, step.beam_a))
+            vstate = tuple(a[0].copy() for a in (step.q, step.qd, step.qdd))
+            s += 1
+            if step.failed >= 0:
+                failed = s - 1
+                break
+        return replace(out, failed=failed), air
+
+    def _unilateral_step(self, fast: FastSolver, vset: VehicleSet, con: ContactBatch,
+                         bstate: tuple[FloatArray, ...], vstate: tuple[FloatArray, ...],
+                         released: NDArray[np.bool_]) -> tuple[FastBatch, NDArray[np.bool_]]:
+        """One step (``con`` has one row) with the active-set check; returns the step and
+        the wheels released at its end."""
+        rel = released.copy()
+        trial = self._released_trial(fast, vset, con, bstate, vstate, rel)
+        if rel.any():  # landing: a released wheel on or below the surface re-engages
+            land = rel & (self._gaps(vset, con, trial) <= 0.0)
+            if land.any():
+                rel &= ~land
+                trial = self._released_trial(fast, vset, con, bstate, vstate, rel)
+        for _ in range(rel.size):  # lift-off: engaged wheels in tension are released
+            if trial.failed >= 0:
+                break
+            tension = ~rel & (trial.force[0] < 0.0)
+            if not tension.any():
+                break
+            rel |= tension
+            trial = self._released_trial(fast, vset, con, bstate, vstate, rel)
+        trial.force[0, rel] = 0.0
+        return trial, rel
+
+    def _released_trial(self, fast: FastSolver, vset: VehicleSet, con: ContactBatch,
+                        bstate: tuple[FloatArray, ...], vstate: tuple[FloatArray, ...],
+                        rel: NDArray[np.bool_]) -> FastBatch:
+        """One kernel step with the wheels ``rel`` released: each gets a virtual rigid road
+        (off the bridge, ḣ = 0) whose height makes its tyre force zero at the end of the step
+        (the force is affine in the heights: |R| + 1 trial calls give them exactly)."""
+        opts = self.options
+
+        def run(c: ContactBatch) -> FastBatch:
+            return fast.advance(vset, c, bstate, vstate, opts.include_slope_term, opts.interaction)  # type: ignore[arg-type]
+
+        if not rel.any():
+            return run(con)
+        idx = np.flatnonzero(rel)
+        on = con.on_beam.copy()
+        on[0, idx] = False
+        rate = con.h_rate.copy()
+        rate[0, idx] = 0.0
+        h = con.h.copy()
+        base = replace(con, on_beam=on, h_rate=rate, h=h)
+        f0 = run(base).force[0, idx]
+        if not np.all(np.isfinite(f0)):
+            return run(base)
+        scale = vset.static_loads[idx] / vset.tyre_stiffness[idx]  # static tyre deflection [m]
+        jac = np.empty((idx.size, idx.size))
+        for j, w in enumerate(idx):
+            hj = h.copy()
+            hj[0, w] += scale[j]
+            jac[:, j] = (run(replace(base, h=hj)).force[0, idx] - f0) / scale[j]
+        h_star = h.copy()
+        h_star[0, idx] += np.linalg.solve(jac, -f0)
+        return run(replace(base, h=h_star))
+
+    def _gaps(self, vset: VehicleSet, con: ContactBatch, step: FastBatch) -> FloatArray:
+        """Gap g [m] of every wheel above the road + bridge surface at the end of ``step``
+        (:func:`~vbi_ros.core.contact.wheel_gap`; positive: in the air)."""
+        rq = vset.rows @ step.q[0]
+        z = con.h[0].copy()
+        if self.options.interaction:
+            u_ext = np.append(step.beam_u[0], 0.0)
+            w = np.einsum("kj,kj->k", con.shape[0], u_ext[con.dofs[0]])
+            z = z + np.where(con.on_beam[0], w, 0.0)
+        return wheel_gap(rq, z, vset.static_loads, vset.tyre_stiffness)
 
     def _reference_step(self) -> None:
         """One step on the reference path (Python, assemble-and-solve)."""
@@ -451,6 +611,13 @@ class CoupledStepper:
             self.beam_u = vec[off:].copy()
         else:
             self.beam_a = vec[off:].copy()
+
+
+def _contact_slice(con: ContactBatch, lo: int, hi: int) -> ContactBatch:
+    """Steps ``lo:hi`` of a contact batch (C-contiguous views)."""
+    return ContactBatch(con.x[lo:hi], con.speed[lo:hi], con.signed_speed[lo:hi], con.h[lo:hi],
+                        con.h_rate[lo:hi], con.dofs[lo:hi], con.shape[lo:hi], con.slope[lo:hi],
+                        con.on_beam[lo:hi])
 
 
 def _rigid_road_forces(model: VehicleModel, con: VehicleContacts, q: FloatArray,

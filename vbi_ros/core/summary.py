@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vbi_ros.core.extremes import Extremes, compute_extremes
+from vbi_ros.core.liftoff import LiftoffReport, format_liftoff
 from vbi_ros.core.simulate import SimulationResult
 
 FloatArray = NDArray[np.float64]
@@ -66,6 +67,8 @@ class EventSummary:
     duration: float
     n_steps: int
     extremes: Extremes | None = None
+    liftoff: tuple[LiftoffReport, ...] = ()
+    """Wheel lift-off of each vehicle, in the order of ``vehicles``."""
 
 
 def _peak(values: FloatArray, t: FloatArray, x: FloatArray, lowest: bool) -> Peak:
@@ -114,6 +117,7 @@ def summarize(result: SimulationResult) -> EventSummary:
         duration=float(t[-1]),
         n_steps=int(t.size - 1),
         extremes=compute_extremes(result),
+        liftoff=result.liftoff(),
     )
 
 
@@ -143,4 +147,7 @@ def format_summary(s: EventSummary, title: str = "") -> str:
         lines.append(f"  vehicle {v.name} ({v.model}): weight {v.gross_weight / 1e3:.1f} kN, "
                      f"contact force {v.min_contact_force / 1e3:.1f}..{v.max_contact_force / 1e3:.1f} kN, "
                      f"frequencies {freqs} Hz")
+    if s.liftoff:
+        lifted = [line for v, rep in zip(s.vehicles, s.liftoff) for line in format_liftoff(v.name, rep)]
+        lines.extend(lifted or ["  lift-off: none (every contact force >= 0 throughout)"])
     return "\n".join(lines)

@@ -77,6 +77,8 @@ def result_arrays(result: SimulationResult, scenario_yaml: str = "") -> dict[str
             p + "wheel_profile": v.wheel_profile,
             p + "wheel_on_beam": v.wheel_on_beam,
             p + "contact_force": v.contact_force,
+            p + "wheel_airborne": (v.wheel_airborne if v.wheel_airborne is not None
+                                   else np.zeros(v.contact_force.shape, dtype=bool)),
         }
     out |= extremes_arrays(compute_extremes(result))
     return out
@@ -247,6 +249,8 @@ class _Reader:
             wheel_profile=self.floats(pre + "wheel_profile", wheels, "(n_t, n_wheels)"),
             wheel_on_beam=self.bools(pre + "wheel_on_beam", wheels, "(n_t, n_wheels)"),
             contact_force=self.floats(pre + "contact_force", wheels, "(n_t, n_wheels)"),
+            wheel_airborne=(self.bools(pre + "wheel_airborne", wheels, "(n_t, n_wheels)")
+                            if pre + "wheel_airborne" in self.keys else None),  # absent before issue 15
         )
 
     # -- typed accessors ------------------------------------------------------------------

@@ -9,6 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from vbi_ros.core.beam import BeamModel, BeamSpec, Support, build_beam, mesh_nodes
+from vbi_ros.core.contact import ContactModel
 from vbi_ros.core.motion import (
     Direction,
     Motion,
@@ -21,7 +22,7 @@ from vbi_ros.core.simulate import SimulationConfig, VehicleEntry
 from vbi_ros.core.step_solvers import SolverKind
 from vbi_ros.core.stepper import StepperOptions
 from vbi_ros.core.vehicle import VehicleModel, build_vehicle
-from vbi_ros.errors import ScenarioError, VbiError
+from vbi_ros.errors import ScenarioError, VbiError, field_error
 from vbi_ros.scenario import profiles
 from vbi_ros.scenario.budget import check_beam, check_run
 from vbi_ros.scenario.damage import apply_support_changes, element_factors
@@ -89,6 +90,10 @@ def stepper_options(solver: SolverModel, dt: float | None = None) -> StepperOpti
     step = dt if dt is not None else solver.dt
     if step is None:
         raise ScenarioError("solver.dt: not given; use build_config (time-step rule) or pass dt")
+    if solver.contact == "unilateral" and solver.procedure != "coupled":
+        raise field_error(ScenarioError, "solver.contact", solver.contact,
+                          f"unilateral contact needs solver.procedure: coupled (got {solver.procedure}); "
+                          "the iterative procedures have the linear contact only")
     return StepperOptions(
         dt=step,
         gamma=solver.newmark.gamma,
@@ -97,6 +102,7 @@ def stepper_options(solver: SolverModel, dt: float | None = None) -> StepperOpti
         vbi2d_compatible=solver.vbi2d_compatible,
         solver=SolverKind(solver.solver),
         interaction=solver.interaction,
+        contact=ContactModel(solver.contact),
     )
 
 

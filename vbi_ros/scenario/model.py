@@ -115,6 +115,7 @@ class SolverModel(Strict):
     solver: Literal["fast", "reference"] = "fast"
     vbi2d_compatible: bool = False
     include_speed_slope_terms: bool = True
+    contact: Literal["linear", "unilateral"] = "linear"
     newmark: NewmarkModel = NewmarkModel()
     duration: Positive | None = None
     free_vibration: NonNegative = 0.0
