@@ -29,7 +29,6 @@ from vbi_ros.errors import VbiError
 from vbi_ros.live.event import LiveEvent
 from vbi_ros.scenario import build_config, load_scenario
 from vbi_ros.scoring.bwim import axle_groups, score_bwim
-from vbi_ros.scoring.cost323 import Criterion, classify, classify_criterion
 from vbi_ros.scoring.driveby import detectability, score_driveby
 from vbi_ros.sensors.axle_detectors import AxleDetection, AxleDetector, AxleDetectorArray, AxleEvent, crossing_times
 from vbi_ros.sensors.catalogue import load_catalogue
@@ -277,22 +276,6 @@ def test_cli_run_algorithm_and_score(truck: Any, tmp_path: Path, capsys: Any) ->
 
 
 # ------------------------------------------------------------------ scoring
-def test_cost323_class_boundaries() -> None:
-    # 20 gross-weight errors: 19 within ±5 % (one exactly at 5) and one at 6 %: 95 % -> A(5).
-    errs = [5.0, -4.9, *([1.0] * 17), 6.0]
-    assert classify_criterion(Criterion.GROSS_WEIGHT, errs).reached == "A(5)"
-    # Two outside ±5 %: 90 % -> B+(7), since all lie within ±7 %.
-    assert classify_criterion(Criterion.GROSS_WEIGHT, [*errs[:-2], 6.0, -6.5]).reached == "B+(7)"
-    # Just beyond a boundary: 7.0001 counts outside B+(7).
-    assert classify_criterion(Criterion.GROSS_WEIGHT, [*([0.0] * 18), 7.0001, 7.0001]).reached == "B(10)"
-    # Single axles use their own tolerances (8, 11, 15, ...): 10 % errors -> class B+(7) (±11 %).
-    assert classify_criterion(Criterion.SINGLE_AXLE, [10.0] * 20).reached == "B+(7)"
-    assert classify_criterion(Criterion.GROSS_WEIGHT, [30.0] * 5).reached == "E"
-    overall, per = classify({Criterion.GROSS_WEIGHT: [1.0] * 20, Criterion.SINGLE_AXLE: [16.0] * 20})
-    assert overall == "C(15)"  # the worst criterion: single axles within ±20 %, class C(15)
-    assert classify_criterion(Criterion.GROSS_WEIGHT, [4.0] * 9 + [6.0], required_fraction=0.9).reached == "A(5)"
-
-
 def test_bwim_scoring_groups_and_matching() -> None:
     assert axle_groups([0.0, 3.0, 10.6, 11.7, 12.8]) == [[0], [1], [2, 3, 4]]
     truth = {"vehicles": [{"name": "a", "static_axle_loads": [50e3, 100e3, 80e3, 80e3, 80e3],
@@ -304,7 +287,7 @@ def test_bwim_scoring_groups_and_matching() -> None:
                {"kind": "bwim", "vehicle": "unknown", "t": 30.1, "status": "ok", "gross_weight": 120e3 * 0.9,
                 "speed": 10.0}]
     s = score_bwim(results, truth)
-    assert s["scored"] == 2 and s["unmatched_results"] == []
+    assert s["scored"] == 2 and s["counts"]["spurious"] == 0 and s["counts"]["missed"] == 0
     st = s["statistics_percent"]
     assert st["gross_weight"]["n"] == 2 and st["single_axle"]["n"] == 2 and st["group_of_axles"]["n"] == 1
     assert st["axle_of_group"]["n"] == 3

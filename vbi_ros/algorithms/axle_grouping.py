@@ -14,12 +14,17 @@ as follows (all decisions from times):
    Detections in between that pair with nothing are skipped.
 3. **Gap threshold.** The vehicle ends where the next paired axle is more than
    ``gap_threshold`` [m] (at speed v) behind the previous one.
-4. Of all hypotheses (every unused anchor with each possible partner), the one pairing most
-   axles is accepted first, then the earliest anchor (an exit sequence is later than the
-   entry of the same vehicle), then the earliest partner (vehicles in one direction do not
-   overtake on the bridge, so the first vehicle in leaves first); repeated until nothing pairs.
+4. Anchors are taken earliest first (the earliest unused detection is an entry, or a false
+   or unpaired detection, never an exit). Of an anchor's hypotheses (its possible partners),
+   those pairing the most axles, or one fewer (one extra pair can be a coincidence), are
+   kept and the earliest partner wins (vehicles in one direction do not overtake on the
+   bridge: the first vehicle in leaves first; a later partner is typically an identical
+   vehicle behind). Hypotheses of a single pair (a vehicle has >= 2 axles) are accepted only
+   after every anchor with more.
 5. **One-detector axles.** A detection left unpaired (the other detector missed it) that lies
-   within exactly one vehicle's axle span at that detector joins that vehicle (``one_sided``).
+   within exactly one vehicle's axle span at that detector, extended by the gap threshold,
+   joins that vehicle (``one_sided``). A single-pair vehicle (a 2-axle vehicle with a miss) is
+   accepted only at a speed within 0.8-1.25 x the median speed of the vehicles found.
    Anything else is reported as **unexplained** (false detections, vehicles one detector
    missed entirely, axles that could not be separated).
 
@@ -78,15 +83,16 @@ class AxleGrouper:
 
     detectors: Mapping[str, float]
     gap_threshold: float = 9.0  # m
-    min_speed: float = 3.0  # m/s
+    min_speed: float = 8.0  # m/s
     max_speed: float = 50.0  # m/s
     time_tolerance: float = 0.006  # s
-    speed_tolerance: float = 0.01  # relative
+    speed_tolerance: float = 0.002  # relative
     margin: float = 0.2  # s
     prefix: str = "veh"
     _pending: list[_Det] = field(default_factory=list)
     _count: int = 0
     unexplained: list[AxleDetection] = field(default_factory=list)
+    _speeds: list[float] = field(default_factory=list)  # speeds of the vehicles released
 
     def __post_init__(self) -> None:
         if len(self.detectors) < 2:
@@ -108,6 +114,11 @@ class AxleGrouper:
     def add(self, detection: AxleDetection) -> None:
         if detection.detector in (self.p, self.q):
             self._pending.append(_Det(detection))
+
+    @property
+    def pending_from(self) -> float:
+        """Time of the earliest detection not yet released in a vehicle (inf if none)."""
+        return min((x.d.t for x in self._pending), default=math.inf)
 
     @property
     def horizon(self) -> float:
@@ -158,33 +169,44 @@ class AxleGrouper:
                 undecided_from = e.d.t
                 break
             anchors.append(e)
-        while True:
-            best: tuple[int, float, float, _Det, str, list[tuple[_Det, _Det]]] | None = None
+        for min_pairs in (2, 1):  # vehicles have >= 2 axles; single pairs (misses) last
             for e in anchors:
                 if e.used:
                     continue
                 other = self.q if e.d.detector == self.p else self.p
                 lo, hi = e.d.t + self.distance / self.max_speed, e.d.t + self.horizon
-                for q in by_det[other]:
-                    if q.used or not lo <= q.d.t <= hi:
+                hyps = [(q, *self._hypothesis(e, q, by_det)) for q in by_det[other]
+                        if not q.used and lo <= q.d.t <= hi]
+                if not hyps:
+                    continue
+                most = max(len(h[1]) for h in hyps)
+                if most < min_pairs:
+                    continue
+                # the earliest partner among the hypotheses pairing (nearly) the most axles:
+                # one more pair can be a coincidence; the first vehicle in leaves first
+                keep = [h for h in hyps if len(h[1]) >= max(min_pairs, most - 1)]
+                if min_pairs == 1:
+                    # a single pair (a vehicle with misses): only at a speed like the traffic's
+                    speeds = sorted([v[1] for v in vehicles] + self._speeds[-50:])
+                    ref = speeds[len(speeds) // 2] if speeds else None
+                    if ref is not None:
+                        keep = [h for h in keep if 0.8 * ref <= self.distance / (h[0].d.t - e.d.t) <= 1.25 * ref]
+                        keep.sort(key=lambda h: abs(self.distance / (h[0].d.t - e.d.t) - ref))
+                    if not keep:
                         continue
-                    pairs, resid = self._hypothesis(e, q, by_det)
-                    key = (len(pairs), -e.d.t, -q.d.t)
-                    if best is None or key > (best[0], -best[1], -best[2]):
-                        best = (len(pairs), e.d.t, q.d.t, e, other, pairs)
-            if best is None:
-                break
-            _, _, _, e, other, pairs = best
-            direction = 1 if self.detectors[other] > self.detectors[e.d.detector] else -1
-            speed = self.distance / (sum(b.d.t - a.d.t for a, b in pairs) / len(pairs))
-            times: dict[str, dict[int, float]] = {e.d.detector: {}, other: {}}
-            members: list[_Det] = []
-            for k, (a, b) in enumerate(pairs):
-                a.used = b.used = True
-                times[e.d.detector][k] = a.d.t
-                times[other][k] = b.d.t
-                members += [a, b]
-            vehicles.append((direction, speed, times, members, 0.0))
+                    q, pairs, _ = keep[0]
+                else:
+                    q, pairs, _ = min(keep, key=lambda h: h[0].d.t)
+                direction = 1 if self.detectors[other] > self.detectors[e.d.detector] else -1
+                speed = self.distance / (sum(b.d.t - a.d.t for a, b in pairs) / len(pairs))
+                times: dict[str, dict[int, float]] = {e.d.detector: {}, other: {}}
+                members: list[_Det] = []
+                for k, (a, b) in enumerate(pairs):
+                    a.used = b.used = True
+                    times[e.d.detector][k] = a.d.t
+                    times[other][k] = b.d.t
+                    members += [a, b]
+                vehicles.append((direction, speed, times, members, 0.0))
         for e in anchors:
             if not e.used:
                 e.used = True
@@ -192,8 +214,8 @@ class AxleGrouper:
         # one-detector axles: unpaired detections inside exactly one vehicle's span
         leftovers: list[_Det] = []
         singles: list[list[_Det]] = [[] for _ in vehicles]
-        spans = [{det: (min(ts.values()), max(ts.values())) for det, ts in times.items()}
-                 for _, _, times, _, _ in vehicles]
+        spans = [{det: (min(ts.values()) - self.gap_threshold / speed, max(ts.values()) + self.gap_threshold / speed)
+                  for det, ts in times.items()} for _, speed, times, _, _ in vehicles]
         for x in unpaired:
             inside = [k for k, sp in enumerate(spans)
                       if x.d.detector in sp and sp[x.d.detector][0] < x.d.t < sp[x.d.detector][1]]
@@ -232,6 +254,7 @@ class AxleGrouper:
             if not final and gv.last_t + self.gap_threshold / gv.speed + self.margin > now:
                 continue
             self._count += 1
+            self._speeds.append(gv.speed)
             released.append(GroupedVehicle(f"{self.prefix}{self._count:04d}", gv.direction, gv.speed, gv.times,
                                            gv.paired_axles, gv.one_sided_axles))
             done |= {id(m) for m in members}

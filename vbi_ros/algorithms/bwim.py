@@ -221,7 +221,7 @@ class MosesBwim:
     def __init__(self, sensors: Sequence[str] | None = None, influence_line: str = "model",
                  calibration: Sequence[Mapping[str, Any]] | None = None,
                  calibration_time_tolerance: float = 1.0, gap_threshold: float = 9.0,
-                 min_speed: float = 3.0, max_speed: float = 50.0,
+                 min_speed: float = 8.0, max_speed: float = 50.0,
                  calibration_file: str | None = None, flexural_rigidity: float | None = None,
                  moment_factor: float | None = None, max_axle_spacing: float = 15.0,
                  margin: float = 0.5, baseline_window: float = 0.5, tikhonov: float = 0.0,
@@ -375,6 +375,8 @@ class MosesBwim:
                     hi = max(hi, b)
             if not final and any(self._ready_time(v) > now for v in cluster):
                 return
+            if not final and self.grouper.pending_from <= hi:
+                return  # a vehicle still being grouped may overlap this cluster
             if not final and self.il_source == InfluenceLineSource.CALIBRATED and not self._calibrated:
                 if not any(v.name in self.calibration for v in cluster):
                     return  # wait for the calibration trucks

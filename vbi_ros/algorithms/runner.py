@@ -487,6 +487,27 @@ def _beam_from_yaml(text: str, source: str) -> BeamModel:
     return build_beam(beam_spec(parse_scenario(text, Path("."), source).scenario.bridge))
 
 
+def healthy_model(run_scenario: str, run_source: str, scenario: str | Path | None = None) -> BeamModel:
+    """The bridge model an algorithm may know: the model of ``scenario`` (``--scenario``) when
+    given, else that of the run's own scenario ``run_scenario`` if it has no ``bridge.damage``.
+    A damaged run without ``scenario`` is ambiguous (the algorithm would get the damaged
+    bridge) and raises :class:`VbiError`."""
+    if scenario is not None:
+        try:
+            text = Path(scenario).read_text(encoding="utf-8")
+        except OSError as exc:
+            raise VbiError(f"--scenario {scenario}: cannot read ({exc.strerror})") from None
+        return _beam_from_yaml(text, str(scenario))
+    from vbi_ros.scenario.load import parse_scenario
+
+    bridge = parse_scenario(run_scenario, Path("."), run_source).scenario.bridge
+    if bridge.damage:
+        raise VbiError(f"{run_source}: the simulated bridge has bridge.damage ({len(bridge.damage)} entries); "
+                       "give the healthy model the operator has with --scenario HEALTHY.yaml (an algorithm "
+                       "never gets the simulated, damaged model)")
+    return _beam_from_yaml(run_scenario, run_source)
+
+
 def stream_bag(path: str | Path, catalogue: Catalogue, sinks: Sequence[StreamSink],
                requirements: Sequence[str] = ()) -> None:
     """Decode the catalogue's topics of a bag and feed ``sinks`` in log-time order.
@@ -548,14 +569,13 @@ def run_on_bag(algorithm: MonitoringAlgorithm, path: str | Path, catalogue: Cata
     from vbi_ros.bag.reader import BagReader
 
     cat = catalogue or load_catalogue()
-    if scenario is not None:
-        text, src = Path(scenario).read_text(encoding="utf-8"), str(scenario)
-    else:
+    text = ""
+    if scenario is None:
         with BagReader(path) as reader:
-            text, src = bag_scenario_text(reader), f"{path} (attached scenario)"
+            text = bag_scenario_text(reader)
         if not text:
             raise VbiError(f"{path}: the bag has no scenario attachment; give the scenario (--scenario)")
-    beam = _beam_from_yaml(text, src)
+    beam = healthy_model(text, f"{path} (attached scenario)", scenario)
     harness = Harness(algorithm, context_for(cat, beam, "bag"), name)
     stream_bag(path, cat, [harness], requirements_of(algorithm))
     report = harness.finish()
@@ -581,4 +601,4 @@ def finite_or_none(x: float) -> float | None:
 __all__ = ["BUILTIN", "Failure", "Harness", "Replay", "RunReport", "StreamSink", "context_for",
            "ground_truth_from_bag", "ground_truth_of_result", "load_algorithm", "replay_from_npz",
            "run_on_bag", "run_on_event", "run_on_result", "stream_bag", "stream_event", "stream_result",
-           "TruthCollector", "truth_from_bag"]
+           "TruthCollector", "healthy_model", "truth_from_bag"]

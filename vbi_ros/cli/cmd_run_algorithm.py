@@ -18,7 +18,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
                    help="one parameter (VALUE parsed as YAML), repeatable")
     p.add_argument("--sensors", help="sensor catalogue YAML (default: msgs_config/sensors.yaml)")
-    p.add_argument("--scenario", help="scenario of the bridge model (default: the one attached to the bag)")
+    p.add_argument("--scenario", help="scenario of the (healthy) bridge model the algorithm is given (default: the "
+                   "run's own scenario, refused when it has bridge.damage: the algorithm never gets the "
+                   "simulated, damaged model)")
     p.add_argument("--ground-truth", help="also write the ground truth (vehicle list, bridge frequencies) here")
     p.add_argument("--seed", type=int, default=0, help="noise seed (.npz source)")
     p.add_argument("--no-noise", action="store_true", help="no sensor noise (.npz source)")
@@ -59,14 +61,18 @@ def run(args: argparse.Namespace) -> int:
     src = Path(args.source)
     if src.suffix == ".npz":
         replay = runner.replay_from_npz(src)
+        model = runner.healthy_model(replay.scenario_yaml, str(src), args.scenario)
+        collector = runner.TruthCollector()
         report = runner.run_on_result(algo, replay, cat, seed=args.seed, noise=not args.no_noise,
-                                      name=args.algorithm)
+                                      name=args.algorithm, model_beam=model.spec, extra_sinks=[collector])
         truth = {"vehicles": runner.ground_truth_of_result(replay.result),
+                 "axle_detections": collector.axle_truth_records(),
                  "bridge": {"length": replay.result.beam_length,
                             "frequencies_hz": [float(f) for f in replay.result.beam_frequencies_hz[:5]]}}
     else:
         report = runner.run_on_bag(algo, src, cat, scenario=args.scenario, name=args.algorithm)
-        truth = {"vehicles": runner.ground_truth_from_bag(src, cat) if args.ground_truth else [],
+        bag_truth = runner.truth_from_bag(src, cat) if args.ground_truth else runner.TruthCollector()
+        truth = {"vehicles": bag_truth.vehicles, "axle_detections": bag_truth.axle_truth_records(),
                  "bridge": {"length": report.context.bridge_length,
                             "frequencies_hz": list(report.context.frequencies_hz)}}
     report.write(args.output)

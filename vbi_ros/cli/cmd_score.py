@@ -19,8 +19,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
                    help="drive-by results (and truth) on the damaged bridge: detectability test")
     p.add_argument("--include-multiple", action="store_true",
                    help="also score BWIM results flagged multiple_presence")
-    p.add_argument("--required-fraction", type=float, default=0.95,
-                   help="fraction of errors within tolerance for a COST 323 class (default 0.95)")
+    p.add_argument("--test-conditions", default="R2", choices=["r1", "r2", "r3", "R1", "R2"],
+                   help="COST 323 test conditions (default R2, full reproducibility: random traffic)")
+    p.add_argument("--environment", default="I", choices=["I", "II", "III"],
+                   help="COST 323 environmental repeatability (default I)")
     p.set_defaults(func=run)
 
 
@@ -28,8 +30,9 @@ def run(args: argparse.Namespace) -> int:
     from vbi_ros.errors import VbiError
     from vbi_ros.scoring.score import load_json, score, summary_lines
 
-    if not 0 < args.required_fraction <= 1:
-        raise VbiError(f"--required-fraction = {args.required_fraction}: must be in (0, 1]")
+    from vbi_ros.scoring.cost323 import Conditions
+
+    conditions = Conditions.parse(args.test_conditions, args.environment)
     damaged = damaged_truth = None
     if args.damaged:
         if len(args.damaged) > 2:
@@ -46,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
                        "(vbi-ros run-algorithm --ground-truth writes one)")
     scores = score(results, truth,
                    damaged_results=damaged, damaged_truth=damaged_truth,
-                   include_multiple=args.include_multiple, required_fraction=args.required_fraction)
+                   include_multiple=args.include_multiple, conditions=conditions)
     for line in summary_lines(scores):
         print(line)
     if args.output:

@@ -8,6 +8,7 @@ from typing import Any
 
 from vbi_ros.errors import VbiError
 from vbi_ros.scoring.bwim import score_bwim
+from vbi_ros.scoring.cost323 import Conditions
 from vbi_ros.scoring.driveby import detectability, estimates, score_driveby
 
 
@@ -31,14 +32,13 @@ def results_of(doc: Any) -> list[dict[str, Any]]:
 
 
 def score(results: Any, ground_truth: Any, *, damaged_results: Any = None, damaged_truth: Any = None,
-          include_multiple: bool = False, required_fraction: float = 0.95) -> dict[str, Any]:
+          include_multiple: bool = False, conditions: Conditions = Conditions()) -> dict[str, Any]:
     """Scores of every kind of result present (``bwim``, ``driveby``); with
     ``damaged_results`` the drive-by stiffness-loss detectability (healthy = ``results``)."""
     res = results_of(results)
     out: dict[str, Any] = {"format": "vbi_ros.scores/1"}
     if any(r.get("kind") == "bwim" for r in res):
-        out["bwim"] = score_bwim(res, ground_truth, include_multiple=include_multiple,
-                                 required_fraction=required_fraction)
+        out["bwim"] = score_bwim(res, ground_truth, include_multiple=include_multiple, conditions=conditions)
     if any(r.get("kind") == "driveby" for r in res):
         out["driveby"] = score_driveby(res, ground_truth)
     if damaged_results is not None:
@@ -55,14 +55,16 @@ def summary_lines(scores: dict[str, Any]) -> list[str]:
     lines = []
     b = scores.get("bwim")
     if b:
-        lines.append(f"BWIM: {b['scored']} of {b['vehicles_in_truth']} vehicles scored, statuses {b['statuses']}")
+        lines.append(f"BWIM: {b['heavy_vehicles_in_truth']} vehicles > 3.5 t in the truth; counts {b['counts']}; "
+                     f"statuses {b['statuses']}")
         for name, st in b["statistics_percent"].items():
             if st.get("n"):
                 lines.append(f"  {name:15s} n={st['n']:4d} mean={st['mean']:+7.2f}% std={st['std']:6.2f}% "
                              f"max|e|={st['max_abs']:6.2f}%")
-        crit = {c["criterion"]: c["class"] for c in b["cost323"]["criteria"] if c["n"]}
-        lines.append(f"  COST 323 class {b['cost323']['class']} (>= {b['cost323']['required_fraction']:.0%} "
-                     f"within tolerance; per criterion {crit})")
+        cc = b["cost323"]
+        crit = {c["criterion"]: c["class"] for c in cc["criteria"]}
+        lines.append(f"  COST 323 class {cc['class']} (conditions {cc['test_conditions']}-{cc['environment']}, "
+                     f"pi_inf {cc['pi_infinity']:.3f}, {cc['confidence']:.0%} confidence; per criterion {crit})")
     for key in ("driveby", "driveby_damaged"):
         d = scores.get(key)
         if d:

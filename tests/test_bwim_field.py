@@ -1,0 +1,140 @@
+"""Field-like BWIM inputs: anonymous, imperfect axle detectors; grouping by timing alone;
+healthy model only."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vbi_ros.algorithms.axle_grouping import AxleGrouper, separation_accuracy
+from vbi_ros.sensors.axle_detectors import AxleDetector, AxleDetectorArray, AxleDetection, DetectionKind
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios" / "benchmarks"
+D_A, D_B = 1.0, 24.0
+
+
+def _traffic(seed: int, n: int = 80) -> tuple[np.ndarray, dict[int, tuple[str, np.ndarray]]]:
+    """Wheel positions of ``n`` vehicles in both directions (2-, 3- and 5-axle spacings),
+    constant speeds 12-30 m/s, >= 8 m between one vehicle's rear axle and the next's front
+    axle in each direction, opposite directions overlapping freely on the bridge."""
+    rng = np.random.default_rng(seed)
+    layouts = [[0.0, 2.7], [0.0, 5.0], [0.0, 3.9, 5.3], [0.0, 3.6, 9.0, 10.3, 11.6]]
+    t = np.arange(0.0, 6.0 * n / 2 + 20.0, 0.002)
+    vehicles: dict[int, tuple[str, np.ndarray]] = {}
+    next_free = {1: 0.0, -1: 0.0}
+    for k in range(n):
+        d = 1 if k % 2 == 0 else -1
+        sp = np.array(layouts[int(rng.integers(len(layouts)))])
+        v = float(rng.uniform(12.0, 30.0))
+        t0 = next_free[d] + float(rng.uniform(0.0, 4.0))
+        next_free[d] = t0 + (sp[-1] + 8.0 + 30.0) / v  # front axle reaches the entry at t0
+        entry = 0.0 if d > 0 else 25.0
+        front = entry + d * v * (t - t0)
+        vehicles[k] = (f"v{k}", front[:, None] - d * sp[None, :])
+    return t, vehicles
+
+
+def _group(events: list, detectors: dict[str, float]) -> tuple[list, AxleGrouper]:
+    g = AxleGrouper(detectors)
+    out = []
+    for e in sorted(events, key=lambda e: e.t):
+        d = e.detection()
+        if d is not None:
+            g.add(d)
+            out += g.poll(d.t)
+    out += g.poll(np.inf, final=True)
+    return out, g
+
+
+def test_detections_are_anonymous_and_imperfections_seeded() -> None:
+    t, veh = _traffic(1, 20)
+    dets = (AxleDetector("ad_left", D_A), AxleDetector("ad_right", D_B))
+    arr = AxleDetectorArray(dets, 1e-3, 4, miss_probability=0.05, false_rate=0.05, min_separation=0.0)
+    events = arr.process(t, veh)
+    kinds = [e.kind for e in events]
+    n_cross = sum(1 for e in events if e.kind != DetectionKind.FALSE)
+    assert n_cross == sum(2 * w.shape[1] for _, w in veh.values())  # every crossing accounted for
+    miss = kinds.count(DetectionKind.MISSED) / n_cross
+    assert 0.02 < miss < 0.09  # 5 % +- 3 sigma (n ~ 500)
+    duration = t[-1] - t[0]
+    n_false = kinds.count(DetectionKind.FALSE)
+    assert abs(n_false - 0.05 * duration * 2) < 4 * np.sqrt(0.05 * duration * 2)
+    d = next(e for e in events if e.kind == DetectionKind.DETECTED).detection()
+    assert d is not None and set(json.loads(d.to_json())) == {"detector", "t", "x"}
+    assert AxleDetection.from_json(d.to_json()) == d
+    # batching does not change the draws
+    arr2 = AxleDetectorArray(dets, 1e-3, 4, miss_probability=0.05, false_rate=0.05)
+    parts = [e for lo in range(0, t.size, 997)
+             for e in arr2.process(t[lo:lo + 997], {k: (n, w[lo:lo + 997]) for k, (n, w) in veh.items()})]
+    assert sorted(parts, key=lambda e: (e.t, e.detector)) == sorted(events, key=lambda e: (e.t, e.detector))
+
+
+def test_min_separation_merges_close_axles() -> None:
+    t = np.arange(0.0, 3.0, 0.001)
+    wx = np.column_stack([-5.0 + 30.0 * t, -6.2 + 30.0 * t])  # 1.2 m tandem at 30 m/s: 40 ms apart
+    events = AxleDetectorArray((AxleDetector("a", 1.0),), min_separation=0.05).process(t, {0: ("v", wx)})
+    assert [e.kind for e in events] == [DetectionKind.DETECTED, DetectionKind.MERGED]
+    assert events[1].t - events[0].t == pytest.approx(1.2 / 30.0, abs=2e-3)
+
+
+def _accuracy(miss: float, false_rate: float, seed: int) -> dict:
+    t, veh = _traffic(seed)
+    arr = AxleDetectorArray((AxleDetector("ad_left", D_A), AxleDetector("ad_right", D_B)), 1e-3, seed,
+                            miss_probability=miss, false_rate=false_rate)
+    events = arr.process(t, veh)
+    grouped, g = _group(events, {"ad_left": D_A, "ad_right": D_B})
+    acc = separation_accuracy(grouped, [e.as_dict() for e in events])
+    acc["unexplained"] = len(g.unexplained)
+    acc["n_false"] = sum(e.kind == DetectionKind.FALSE for e in events)
+    # vehicles with every crossing detected (the only ones a perfect grouping can get exactly)
+    complete = {n for n, _ in veh.values()} - {e.vehicle for e in events if e.kind == DetectionKind.MISSED}
+    acc["complete"] = len(complete)
+    acc["complete_found"] = len(complete - set(acc["not_separated"]))
+    return acc
+
+
+def test_grouping_separates_single_and_multiple_presence_perfect_detectors() -> None:
+    acc = _accuracy(0.0, 0.0, 3)
+    assert acc["true_vehicles"] == 80
+    assert acc["accuracy"] == 1.0, acc["wrong_groups"]
+    assert acc["unexplained"] == 0
+
+
+def test_grouping_degrades_gracefully_with_misses_and_false_detections() -> None:
+    acc = _accuracy(0.05, 0.02, 5)
+    # a vehicle with a missed axle cannot be "exactly" right; those with all crossings must be
+    # measured (seed 5): 61 % of the 80 vehicles exactly right, 46 of the 55 without a miss;
+    # perfect detectors give 100 % (test above): degraded, not broken
+    assert acc["complete_found"] >= 0.8 * acc["complete"], acc
+    assert acc["accuracy"] >= 0.55, acc
+    assert acc["n_false"] > 0 and acc["unexplained"] >= 1
+
+
+def test_damaged_npz_gets_the_healthy_model_only(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from vbi_ros.cli.main import main
+    from vbi_ros.core.simulate import simulate
+    from vbi_ros.io.result_npz import save_result
+    from vbi_ros.scenario import build_config, load_scenario
+
+    healthy_yaml = SCENARIOS / "bwim_single_truck.yaml"
+    text = healthy_yaml.read_text(encoding="utf-8").replace(
+        "  damping_ratio: 0.03\n", "  damping_ratio: 0.03\n  damage:\n    - {type: global_stiffness_loss, fraction: 0.2}\n")
+    damaged_yaml = tmp_path / "damaged.yaml"
+    damaged_yaml.write_text(text, encoding="utf-8")
+    damaged = build_config(load_scenario(damaged_yaml))
+    healthy = build_config(load_scenario(healthy_yaml))
+    f_h, f_d = float(healthy.beam.frequencies_hz[0]), float(damaged.beam.frequencies_hz[0])
+    assert f_d == pytest.approx(f_h * np.sqrt(0.8), rel=1e-6)  # EI x 0.8 -> f x sqrt(0.8)
+    npz = tmp_path / "damaged.npz"
+    save_result(simulate(damaged), npz, text)
+    out = tmp_path / "r.json"
+    assert main(["run-algorithm", "driveby", str(npz), "-o", str(out), "--no-noise"]) == 2
+    assert "--scenario" in capsys.readouterr().err
+    assert main(["run-algorithm", "driveby", str(npz), "-o", str(out), "--no-noise",
+                 "--scenario", str(healthy_yaml)]) == 0
+    ctx = json.loads(out.read_text())["context"]
+    assert ctx["frequencies_hz"][0] == pytest.approx(f_h, rel=1e-9)
+    assert ctx["flexural_rigidity"] == pytest.approx(3.5e10 * 1.3901)
