@@ -39,6 +39,7 @@ from vbi_ros.io.result_npz import load_result, save_result
 from vbi_ros.scenario import build_config, load_scenario
 from vbi_ros.scenario.build import vehicle_entry
 from vbi_ros.scenario.load import parse_scenario
+from vbi_ros.sweep.run import liftoff_truth
 from vbi_ros.traffic import load_catalogue
 from vbi_ros.traffic.catalogue import validate_vehicle
 
@@ -274,6 +275,25 @@ def test_summary_and_npz_report_lift_off(tmp_path: Path) -> None:
     assert back.liftoff()[0].as_dict() == r.liftoff()[0].as_dict()
     calm = format_summary(summarize(simulate(build_config(load_scenario(SCENARIOS / "e01_example.yaml")))))
     assert "lift-off: none" in calm
+    assert "airborne at 0 N" in text
+    linear = format_summary(summarize(drop_run(ContactModel.LINEAR, duration=0.6, dt=5e-4)))
+    assert "lift-off sm wheel 1: first at t 0.50" in linear and "min force -20.2 kN" in linear
+
+
+def test_sweep_ground_truth_has_the_lift_off() -> None:
+    r = drop_run(ContactModel.UNILATERAL, duration=0.6, dt=5e-4)
+    stepper = CoupledStepper(BEAM, StepProfile(X_STEP, -H), StepperOptions(5e-4, contact=ContactModel.UNILATERAL))
+    vid = stepper.add_vehicle(sprung_mass(), constant_speed(X0, Direction.LEFT_TO_RIGHT, SPEED), "sm")
+    raw = [stepper.snapshot(), stepper.advance(r.t.size - 1 + 20)]  # padded past the end, as a sweep run is
+    truth = liftoff_truth(raw, [vid], float(r.t[-1]))
+    wheel = r.liftoff()[0].wheels[0]
+    assert truth["truth.vehicles[0].liftoff_first_time_s"] == [pytest.approx(wheel.first_time, abs=1e-12)]
+    assert truth["truth.vehicles[0].liftoff_duration_s"] == [pytest.approx(wheel.total_duration, abs=1e-12)]
+    calm = CoupledStepper(BEAM, StepProfile(X_STEP, -0.001), StepperOptions(5e-4))
+    cid = calm.add_vehicle(sprung_mass(), constant_speed(X0, Direction.LEFT_TO_RIGHT, SPEED), "sm")
+    quiet = liftoff_truth([calm.snapshot(), calm.advance(200)], [cid], 0.1)
+    assert math.isnan(quiet["truth.vehicles[0].liftoff_first_time_s"][0])
+    assert quiet["truth.vehicles[0].liftoff_duration_s"] == [0.0]
 
 
 # ------------------------------------------------------------------------ scenario option

@@ -130,9 +130,11 @@ def format_liftoff(name: str, report: LiftoffReport, max_intervals: int = 3) -> 
             continue
         shown = ", ".join(f"{iv.start:.3f}-{iv.end:.3f}" for iv in w.intervals[:max_intervals])
         more = f" (+{len(w.intervals) - max_intervals} more)" if len(w.intervals) > max_intervals else ""
+        low = min(iv.min_force for iv in w.intervals)
+        how = f"min force {low / 1e3:.1f} kN" if low < 0 else "airborne at 0 N"
         lines.append(f"  lift-off {name} wheel {w.wheel + 1}: first at t {w.first_time:.3f} s, "
                      f"{len(w.intervals)} interval(s), total {w.total_duration * 1e3:.1f} ms "
-                     f"[{shown} s{more}], min force {min(iv.min_force for iv in w.intervals) / 1e3:.1f} kN")
+                     f"[{shown} s{more}], {how}")
     return lines
 
 

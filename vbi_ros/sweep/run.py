@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from vbi_ros.core.beam import BeamModel
 from vbi_ros.core.iso8608 import Iso8608Spec, generate
+from vbi_ros.core.liftoff import detect_liftoff
 from vbi_ros.core.profile import RoadProfile, SampledProfile
 from vbi_ros.core.simulate import (
     SimulationConfig,
@@ -495,6 +496,26 @@ def ground_truth(config: SimulationConfig, run: ResolvedRun, duration: float) ->
     return truth
 
 
+def liftoff_truth(batches: list[StepBatch], ids: list[int], t_end: float) -> dict[str, Any]:
+    """Wheel lift-off of each vehicle up to ``t_end`` [s] (:mod:`vbi_ros.core.liftoff`), as
+    ``truth.`` columns: per wheel (front first) the first time [s] (NaN: never) and the total
+    duration [s] in which the contact force was negative or the wheel airborne."""
+    t = np.concatenate([b.t for b in batches])
+    keep = t <= t_end + 1e-9
+    out: dict[str, Any] = {}
+    for i, vid in enumerate(ids):
+        parts = [b.vehicles[vid] for b in batches]
+        force = np.concatenate([p.contact_force for p in parts])[keep]
+        air = [p.wheel_airborne for p in parts]
+        flags = np.concatenate(air)[keep] if all(a is not None for a in air) else None  # type: ignore[arg-type]
+        rep = detect_liftoff(t[keep], force, flags)
+        p = f"truth.vehicles[{i}]."
+        out[p + "liftoff_first_time_s"] = [float("nan") if w.first_time is None else w.first_time
+                                           for w in rep.wheels]
+        out[p + "liftoff_duration_s"] = [w.total_duration for w in rep.wheels]
+    return out
+
+
 def simulate_run(sweep: Sweep, index: int, plan: OutputPlan | None = None) -> RunData:
     """Resolve, build and run run ``index``; the samples of the planned groups."""
     plan = plan or cached_plan(sweep)
@@ -514,13 +535,13 @@ def simulate_run(sweep: Sweep, index: int, plan: OutputPlan | None = None) -> Ru
     stepper = CoupledStepper(config.beam, config.profile, options)
     ids = [stepper.add_vehicle(v.model, v.motion, v.name) for v in config.vehicles]
     wanted = {g.group for g in plan.groups}
-    batch = _concat([stepper.snapshot(), stepper.advance(n_steps + n_pad)],
-                    accelerations=GroupName.ACCELEROMETERS in wanted,
+    raw = [stepper.snapshot(), stepper.advance(n_steps + n_pad)]
+    batch = _concat(raw, accelerations=GroupName.ACCELEROMETERS in wanted,
                     vehicles=bool(wanted & set(VEHICLE_GROUPS)))
     samples = sensor_samples(config, plan, run.sensor_seed, batch, t_end, dt, ids,
                              f"{sweep.source} run {index}")
-    return RunData(run, samples, ground_truth(config, run, t_end), t_end,
-                   {"scenario_json": loaded.text})
+    truth = ground_truth(config, run, t_end) | liftoff_truth(raw, ids, t_end)
+    return RunData(run, samples, truth, t_end, {"scenario_json": loaded.text})
 
 
 # ---------------------------------------------------------------------------- serialisation
