@@ -118,8 +118,8 @@ def test_linear_lift_off_reported_as_the_closed_form() -> None:
 
 
 def test_linear_fast_and_reference_paths_agree_with_lift_off() -> None:
-    fast = drop_run(ContactModel.LINEAR, duration=0.6, dt=5e-4)
-    ref = drop_run(ContactModel.LINEAR, duration=0.6, dt=5e-4, solver=SolverKind.REFERENCE)
+    fast = drop_run(ContactModel.LINEAR, duration=0.6, dt=1e-3)
+    ref = drop_run(ContactModel.LINEAR, duration=0.6, dt=1e-3, solver=SolverKind.REFERENCE)
     np.testing.assert_allclose(fast.vehicles[0].u, ref.vehicles[0].u, atol=1e-12)
     np.testing.assert_allclose(fast.vehicles[0].contact_force, ref.vehicles[0].contact_force, atol=1e-5)
     assert fast.liftoff()[0].as_dict() == ref.liftoff()[0].as_dict()
@@ -241,11 +241,8 @@ def test_unilateral_on_the_bridge_and_in_batches() -> None:
     air = v.wheel_airborne[:, 0]
     assert air.any() and np.all(v.contact_force[air, 0] == 0.0) and np.all(v.contact_force[:, 0] >= 0.0)
     assert np.all(v.wheel_on_beam[air, 0])
-    # gap above the deflected deck while airborne
-    w = np.array([np.interp(x, r.beam_x, d) for x, d in zip(v.wheel_x[:, 0], r.beam_disp)])
-    gap = (model.wheel_rows[0] @ v.u.T - v.wheel_profile[:, 0] - w
-           - v.static_wheel_loads[0] / model.tyre_stiffness[0])
-    assert np.all(gap[air] > -1e-4 * 0.05)  # linear interpolation of the deck between nodes
+    gap = wheel_gaps(BEAM, r, 0, model)  # above the deflected deck while airborne
+    assert np.all(gap[air, 0] > 0.0) and np.all(gap[~air, 0] <= 1e-12)
     rep = r.liftoff()[0].wheels[0]
     assert rep.lifted and rep.intervals[0].start > (9.9 - 5.0) / 25.0
     lin = simulate(SimulationConfig(BEAM, profile, (VehicleEntry(model, motion, "qc"),),
@@ -263,6 +260,61 @@ def test_unilateral_on_the_bridge_and_in_batches() -> None:
         done += b.t.size
     np.testing.assert_array_equal(np.concatenate(forces), v.contact_force[1:])
     np.testing.assert_array_equal(np.concatenate(airs), v.wheel_airborne[1:])
+
+
+def wheel_gaps(beam: Any, r: SimulationResult, i: int, model: VehicleModel) -> np.ndarray:
+    """Gap g = r·q − (h + w) − P/k_t (n_t, n_w) [m] of vehicle ``i``, w the Hermite-interpolated
+    deck deflection under each wheel (0 off the deck)."""
+    v = r.vehicles[i]
+    u_full = np.empty((r.t.size, 2 * r.beam_x.size))
+    u_full[:, 0::2], u_full[:, 1::2] = r.beam_disp, r.beam_rot
+    u_ext = np.concatenate([u_full[:, beam.free_dofs], np.zeros((r.t.size, 1))], axis=1)
+    rows = beam.contact_rows(v.wheel_x.reshape(-1))
+    dofs = rows.dofs.reshape(r.t.size, -1, 4)
+    shape = rows.shape.reshape(r.t.size, -1, 4)
+    w = np.einsum("tkj,tkj->tk", shape, np.take_along_axis(u_ext[:, None, :], dofs, axis=2))
+    return (v.u @ model.wheel_rows.T - v.wheel_profile - w  # type: ignore[no-any-return]
+            - model.static_wheel_loads / model.tyre_stiffness)
+
+
+# the 3-axle rigid truck of the catalogue before issue 15: tandem pitch undamped, no tyre damping
+OLD_TRUCK3: dict[str, Any] = {
+    "model": "custom", "bodies": [{"mass": 21255, "pitch_inertia": 85000}],
+    "axles": [
+        {"body": 0, "position": -3.207, "suspension_stiffness": 2.4e6, "suspension_damping": 1.0e4, "mass": 700,
+         "tyres": [{"stiffness": 1.75e6, "damping": 0, "offset": 0}]},
+        {"body": 0, "position": 1.393, "suspension_stiffness": 2.0e6, "suspension_damping": 2.0e4, "mass": 2000,
+         "pitch_inertia": 900, "tyres": [{"stiffness": 3.5e6, "damping": 0, "offset": -0.675},
+                                         {"stiffness": 3.5e6, "damping": 0, "offset": 0.675}]}]}
+
+
+def truck_on_class_b(vehicle: dict[str, Any], contact: str) -> SimulationConfig:
+    veh = dict(copy.deepcopy(vehicle), name="truck3",
+               motion={"direction": "left_to_right", "start_x": -60.0, "speed": 20.0})
+    sc = {"name": "t3", "description": "3-axle truck, class B",
+          "bridge": {"length": 25.0, "elements": 40, "table": "Y", "damping_ratio": 0.03},
+          "profile": {"type": "iso8608", "road_class": "B", "seed": 1},
+          "vehicles": [veh], "solver": {"dt": 5e-4, "contact": contact}}
+    return build_config(parse_scenario(yaml.safe_dump(sc), SCENARIOS))
+
+
+def test_unilateral_tandem_on_a_rough_bridge_keeps_the_contact_rule() -> None:
+    """Several wheels, on and off the deck, lifting and landing: force >= 0, exactly 0 while
+    released, and a released wheel above the road + deck surface; the linear run pulls."""
+    lin = simulate(truck_on_class_b(OLD_TRUCK3, "linear"))
+    assert lin.vehicles[0].contact_force[:, 1:].min() < -100e3  # the tandem "pulls" the road (-178 kN)
+    cfg = truck_on_class_b(OLD_TRUCK3, "unilateral")
+    r = simulate(cfg)
+    v = r.vehicles[0]
+    air = v.wheel_airborne
+    assert air[:, 1:].any() and (air & v.wheel_on_beam).any()
+    assert np.all(v.contact_force >= 0.0) and np.all(v.contact_force[air] == 0.0)
+    gap = wheel_gaps(cfg.beam, r, 0, cfg.vehicles[0].model)
+    assert np.all(gap[air] > 0.0)
+    assert np.all(gap[~air] <= 1e-12)
+    rep = r.liftoff()[0]
+    for w in rep.wheels:
+        assert w.total_duration == pytest.approx(np.count_nonzero(air[:, w.wheel]) * 5e-4, abs=1e-9)
 
 
 def test_summary_and_npz_report_lift_off(tmp_path: Path) -> None:
