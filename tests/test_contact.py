@@ -317,6 +317,19 @@ def test_unilateral_tandem_on_a_rough_bridge_keeps_the_contact_rule() -> None:
         assert w.total_duration == pytest.approx(np.count_nonzero(air[:, w.wheel]) * 5e-4, abs=1e-9)
 
 
+def test_shipped_lift_off_scenario() -> None:
+    cfg = build_config(load_scenario(SCENARIOS / "liftoff_quarter_car.yaml"))
+    assert cfg.options.contact == ContactModel.UNILATERAL
+    r = simulate(cfg)
+    wheel = r.liftoff()[0].wheels[0]
+    assert wheel.first_time == pytest.approx(0.5, abs=2.5e-4) and len(wheel.intervals) == 1
+    assert wheel.total_duration == pytest.approx(0.0256, abs=2e-4)  # scenarios/README.md
+    assert np.all(r.vehicles[0].contact_force >= 0)
+    lin = simulate(SimulationConfig(cfg.beam, cfg.profile, cfg.vehicles,
+                                    StepperOptions(cfg.options.dt), cfg.duration))
+    assert lin.vehicles[0].contact_force.min() == pytest.approx(-8.5e3, abs=100)
+
+
 def test_summary_and_npz_report_lift_off(tmp_path: Path) -> None:
     r = drop_run(ContactModel.UNILATERAL, duration=0.6, dt=5e-4)
     text = format_summary(summarize(r))
