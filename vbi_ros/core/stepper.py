@@ -436,7 +436,7 @@ class CoupledStepper:
         rate = con.h_rate.copy()
         rate[0, idx] = 0.0
         h = con.h.copy()
-        base = replace(con, on_beam=on, h_rate=rate, h=h)
+        base = _with_heights(con, h, rate, on)
         f0 = run(base).force[0, idx]
         if not np.all(np.isfinite(f0)):
             return run(base)
@@ -445,10 +445,10 @@ class CoupledStepper:
         for j, w in enumerate(idx):
             hj = h.copy()
             hj[0, w] += scale[j]
-            jac[:, j] = (run(replace(base, h=hj)).force[0, idx] - f0) / scale[j]
+            jac[:, j] = (run(_with_heights(base, hj)).force[0, idx] - f0) / scale[j]
         h_star = h.copy()
         h_star[0, idx] += np.linalg.solve(jac, -f0)
-        return run(replace(base, h=h_star))
+        return run(_with_heights(base, h_star))
 
     def _gaps(self, vset: VehicleSet, con: ContactBatch, step: FastBatch) -> FloatArray:
         """Gap g [m] of every wheel above the road + bridge surface at the end of ``step``
@@ -618,6 +618,13 @@ def _contact_slice(con: ContactBatch, lo: int, hi: int) -> ContactBatch:
     return ContactBatch(con.x[lo:hi], con.speed[lo:hi], con.signed_speed[lo:hi], con.h[lo:hi],
                         con.h_rate[lo:hi], con.dofs[lo:hi], con.shape[lo:hi], con.slope[lo:hi],
                         con.on_beam[lo:hi])
+
+
+def _with_heights(con: ContactBatch, h: FloatArray, h_rate: FloatArray | None = None,
+                  on_beam: NDArray[np.bool_] | None = None) -> ContactBatch:
+    """``con`` with other profile heights (and rates, on-beam flags): a cheap ``replace``."""
+    return ContactBatch(con.x, con.speed, con.signed_speed, h, con.h_rate if h_rate is None else h_rate,
+                        con.dofs, con.shape, con.slope, con.on_beam if on_beam is None else on_beam)
 
 
 def _rigid_road_forces(model: VehicleModel, con: VehicleContacts, q: FloatArray,
