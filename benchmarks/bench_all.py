@@ -1,175 +1,263 @@
-"""All of issue 7's performance targets in one run: one table, each row measured against its
-baseline in the same run, with the target and whether it is met.
+"""Every performance target in one run: each row against a baseline measured in the same run,
+with a calibration figure of the machine taken right before it.
 
 Run from the repository root::
 
-    .venv/bin/python benchmarks/bench_all.py             # ~4 min on 2 cores
-    .venv/bin/python benchmarks/bench_all.py --quick     # without the 6-vehicle reference run
+    .venv/bin/python benchmarks/bench_all.py            # issue 13's targets, ~5 min on 2 cores
+    .venv/bin/python benchmarks/bench_all.py --full     # plus engine, sweep and memory rows
 
-Rows (details and more cases: bench_engine.py, bench_node.py, bench_sweep.py):
+Why a calibration figure: the project machine is shared, and on some days a pure-Python loop
+runs 3-5x slower than on others. An absolute time means nothing without the speed of the
+machine at that moment, so every row prints two work units measured just before it:
 
-* engine cases — ``simulate()`` on the fast path (best of 3 after a warm-up) against the
-  reference path (assemble-and-solve per step), ratio, and the largest difference of the
-  results relative to the reference's peak;
-* cost per step against the number of elements — the fast engine at 40 and 400 elements (E01's
-  event) next to the reference path's growth over the same range;
-* bridge_solver real-time factor — ``vbi-ros launch E01 --rtf 0 --record`` with the default
-  catalogue (one ``sensor_msgs/Imu`` per accelerometer sample), nothing lost (what the node
-  published = what the bag holds), against the live event on the reference path without ROS;
-* sweep throughput — ``vbi-ros sweep`` end to end in a subprocess (Python start-up, worker pool,
-  Parquet dataset) on all cores against the reference solver's serial rate;
-* memory of a long random-traffic stream — resident set of a fresh process at the first and
-  the last mark, after returning freed heap to the OS as the node does.
+* ``py`` — ``sum(range(3_000_000))`` in pure Python [ms], best of 3;
+* ``np`` — ``np.sort`` of 1 000 000 random doubles [ms], best of 3.
 
-"ratio" is vbi_ros over the reference path (times: reference / vbi_ros) except for the cost per
-step, where it is the growth of the fast path's cost from 40 to 400 elements.
+A row's "norm" column is its time divided by the py unit: figures that should reproduce
+within +-30 % from day to day. Ratios compare two things measured in the same run and need
+no calibration.
+
+Rows (targets of issue 13):
+
+1. first ``vbi-ros simulate`` of E01 in this run against the median of 5 warm ones (target
+   <= 1.3x: nothing compiles at use time);
+2. whole-process ``vbi-ros simulate`` of E01, median of 5, against the floor of the same
+   machine — a process that only imports numpy — and against VBI-2D's E01 under Octave
+   (target >= 10x; measured in this run when ``VBI2D_DIR`` points at an unmodified VBI-2D
+   checkout and ``octave-cli`` is on the PATH; otherwise the issue's figure, 21 s of CPU on
+   2026-12-16 when a pure-Python loop of 1e7 additions took 3.3 s, scaled by that same loop
+   timed now — and the row says so);
+3. the E01 live event offline (engine + default sensor models, no ROS) against the engine alone
+   on the same event (target: RTF >= half the engine-only RTF);
+4. ``vbi-ros launch E01 --rtf 0 --record`` with the default catalogue, nothing lost, against the
+   offline live event (targets RTF >= 20 and >= 0.6x the offline live event);
+5. ``vbi-ros launch`` to t = 0: wall time from starting the launcher to bridge_solver's
+   "t = 0: streaming" (target <= 5 s), against the launcher's own start-up (``--dry-run``).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
+import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass, replace
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
+os.environ.setdefault("ROS_DOMAIN_ID", "203")
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("CI", "true")
 
-import bench_engine  # noqa: E402
 import bench_node  # noqa: E402
-import bench_sweep  # noqa: E402
 
-from vbi_ros.core.beam import build_beam  # noqa: E402
-from vbi_ros.core.step_solvers import SolverKind  # noqa: E402
-from vbi_ros.sweep.run import pin_blas  # noqa: E402
+VBI_ROS = str(ROOT / ".venv" / "bin" / "vbi-ros")
+E01 = ROOT / "scenarios" / "e01_example.yaml"
+OCTAVE_E01_CPU_S = 21.0
+"""CPU seconds of VBI-2D's E01 calculation under Octave on 2026-12-16 (issue 13), on a machine
+where :func:`loop_1e7` took 2.9-3.7 s (middle: :data:`OCTAVE_LOOP_S`). 7.55 s on 2026-12-13."""
+OCTAVE_LOOP_S = 3.3
+
+
+def loop_1e7() -> float:
+    """Seconds of the issue's calibration: a pure-Python loop of 1e7 additions (best of 2)."""
+    best = float("inf")
+    for _ in range(2):
+        t0 = time.perf_counter()
+        total = 0
+        for i in range(10_000_000):
+            total += i
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 @dataclass(frozen=True)
-class Line:
+class Calibration:
+    python_ms: float
+    numpy_ms: float
+
+    def __str__(self) -> str:
+        return f"py {self.python_ms:.0f} ms, np {self.numpy_ms:.0f} ms"
+
+
+def calibrate() -> Calibration:
+    """The machine's speed now: a fixed pure-Python and a fixed numpy work unit (best of 3)."""
+    rng = np.random.default_rng(0)
+    data = rng.random(1_000_000)
+
+    def best(fn: Callable[[], object]) -> float:
+        times = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t0)
+        return min(times) * 1e3
+
+    return Calibration(best(lambda: sum(range(3_000_000))), best(lambda: np.sort(data)))
+
+
+@dataclass(frozen=True)
+class Row:
     case: str
     measured: str
     baseline: str
     ratio: float
     target: str
-    met: bool | None  # None: no target for this row
+    met: bool | None
+    calibration: Calibration
+    norm: str = "-"
     note: str = ""
 
 
-def engine_lines(quick: bool) -> list[Line]:
-    cases = [("E01 compute (fast vs reference)", bench_engine.e01(), 20.0),
-             ("three-span 30+40+30 m, 100 el, 5-axle truck, class A, 25 m/s", bench_engine.three_span_truck(), 50.0)]
-    if not quick:
-        cases.append(("three-span 200 el, 6 vehicles entering/leaving", bench_engine.six_vehicles(), 0.0))
-    out = []
-    for name, config, target in cases:
-        row = bench_engine.compare(name, config, 3)
-        ratio = row.ref / row.fast
-        out.append(Line(name, f"{row.fast * 1e3:.1f} ms", f"{row.ref:.2f} s", ratio,
-                        f">= {target:.0f}x" if target else "-", ratio >= target if target else None,
-                        f"max rel. diff: beam w {row.du:.1e}, vehicle DOF {row.dq:.1e}, "
-                        f"contact force {row.df:.1e}"))
-    return out
+def wall(cmd: list[str], **kw: object) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=600, **kw)  # type: ignore[call-overload]
+    return time.perf_counter() - t0
 
 
-def per_step_line() -> Line:
-    base = bench_engine.e01()
-    fast, ref = {}, {}
-    for n_el in (40, 400):
-        cfg = replace(base, beam=build_beam(replace(base.beam.spec, n_elements=n_el)))
-        eng, n = bench_engine.engine_time(cfg)
-        fast[n_el] = eng / n * 1e6
-        short = replace(bench_engine.with_solver(cfg, SolverKind.REFERENCE), duration=0.3)
-        t0 = time.perf_counter()
-        bench_engine.simulate(short)
-        ref[n_el] = (time.perf_counter() - t0) / 300 * 1e6
-    growth = fast[400] / fast[40]
-    return Line("cost per step, 40 -> 400 elements (10x)", f"{fast[40]:.1f} -> {fast[400]:.1f} us",
-                f"{ref[40]:.0f} -> {ref[400]:.0f} us", growth, "nearly flat", None,
-                f"ratio = growth of the fast path's cost (the reference's: {ref[400] / ref[40]:.1f}x); "
-                "the fast step is O(DOFs) with ~12 ns per beam DOF plus O(wheels^2)")
+def simulate_rows(tmp: Path) -> list[Row]:
+    cal = calibrate()
+    out = tmp / "e01.npz"
+    cmd = [VBI_ROS, "simulate", str(E01), "-o", str(out)]
+    first = wall(cmd)
+    warm = statistics.median(wall(cmd) for _ in range(5))
+    floor = statistics.median(wall([sys.executable, "-c", "import numpy"]) for _ in range(5))
+    rows = [Row("first `simulate` E01 in this run vs warm", f"{first:.2f} s", f"{warm:.2f} s (warm median of 5)",
+                first / warm, "<= 1.3x", first / warm <= 1.3, cal, f"{first * 1e3 / cal.python_ms:.1f}",
+                "no JIT at use time: the C kernel is built by setup.sh")]
+    octave = shutil.which("octave-cli")
+    vbi2d = os.environ.get("VBI2D_DIR")
+    if octave and vbi2d and (Path(vbi2d) / "VBI_2D.m").exists():
+        script = "addpath(genpath(pwd)); tic; E01_Example; disp(toc)"
+        ref = wall([octave, "--no-gui", "--quiet", "--eval", script], cwd=vbi2d)
+        where = "Octave, this run"
+    else:  # scaled by the issue's own calibration loop, measured now
+        loop = loop_1e7()
+        ref = OCTAVE_E01_CPU_S * loop / OCTAVE_LOOP_S
+        where = (f"Octave: 21 s CPU on 2026-12-16 x loop {loop:.2f} s now / {OCTAVE_LOOP_S} s then; "
+                 "no VBI2D_DIR/octave-cli here")
+    ratio = ref / warm
+    rows.append(Row("whole-process `simulate` E01 vs VBI-2D", f"{warm:.2f} s", f"{ref:.2f} s ({where})",
+                    ratio, ">= 10x", ratio >= 10.0, cal, f"{warm * 1e3 / cal.python_ms:.1f}",
+                    f"floor of this machine now (python -c 'import numpy'): {floor:.2f} s; "
+                    f"simulate = floor x {warm / floor:.1f}"))
+    return rows
 
 
-def node_line(duration: float) -> Line:
-    cat = ROOT / "msgs_config" / "sensors.yaml"
-    ceiling = bench_node.offline_rtf(cat, duration)
-    reference = bench_node.offline_rtf(cat, 2.0, reference=True)
-    rtf, count, size, lost = bench_node.node_rtf(cat, duration)
-    return Line("bridge_solver RTF, default sensors + recorder, nothing lost", f"RTF {rtf:.1f}",
-                f"RTF {reference:.2f}", rtf / reference, "RTF >= 20, 0 lost", rtf >= 20.0 and lost == 0,
-                f"{count} messages in {duration:g} s of sim time, {lost} lost, {size:.2f} MB bag; "
-                f"baseline: the live event on the reference path without ROS; the fast live event "
-                f"without ROS (the ceiling) runs at RTF {ceiling:.0f}")
+def live_event_row(duration: float) -> tuple[Row, float]:
+    from vbi_ros.core.threads import single_blas_thread
+    from vbi_ros.live.event import LiveEvent
+    from vbi_ros.scenario import build_config, load_scenario
+    from vbi_ros.sensors.catalogue import load_catalogue
+
+    cal = calibrate()
+    config = build_config(load_scenario(E01))
+    cat = load_catalogue(ROOT / "msgs_config" / "sensors.yaml")
+    steps = 200  # bridge_solver's engine_batch of 0.2 s
+
+    def rtf(sensors: bool) -> float:
+        best = 0.0
+        for _ in range(3):
+            event = LiveEvent(config, cat, seed=0, noise=True)
+            event.start()
+            t0 = time.perf_counter()
+            while event.t < duration - 1e-9:
+                if sensors:
+                    event.advance(steps)
+                else:
+                    event.stepper.advance(steps)
+            best = max(best, duration / (time.perf_counter() - t0))
+        return best
+
+    with single_blas_thread():
+        engine = rtf(False)
+        live = rtf(True)
+    ratio = live / engine
+    return Row("E01 live event offline (engine + sensors) vs engine only", f"RTF {live:.1f}",
+               f"RTF {engine:.1f}", ratio, ">= 0.5x", ratio >= 0.5, cal,
+               f"{1e3 / live / cal.python_ms:.2f}",
+               f"{duration:g} s of sim time, batches of {steps} steps, best of 3; norm = wall s per "
+               "sim s / py unit"), live
 
 
-def sweep_line(runs: int) -> Line:
-    serial = bench_sweep.serial_rate(bench_sweep.make(61), list(range(1, 61)))
-    reference = bench_sweep.serial_rate(bench_sweep.make(4, "reference"), [1, 2, 3])
-    with tempfile.TemporaryDirectory() as tmp:
-        spec = Path(tmp) / "bench.yaml"
-        spec.write_text(bench_sweep.sweep_text(runs))
-        t0 = time.perf_counter()
-        subprocess.run([str(ROOT / ".venv/bin/vbi-ros"), "sweep", str(spec), "-o", str(Path(tmp) / "out"),
-                        "--progress", "off"], check=True, capture_output=True, text=True, timeout=1800)
-        wall = time.perf_counter() - t0
-    rate = runs / wall
-    return Line(f"sweep, {runs} crossings, all {os.cpu_count()} cores, end to end", f"{rate:.0f} /s",
-                f"{reference:.2f} /s", rate / reference, ">= 100 /s", rate >= 100.0,
-                f"vbi-ros sweep wall time incl. Python start-up, worker pool and the Parquet dataset; "
-                f"baseline: reference solver, serial; fast path serial in-process: {serial:.0f} /s")
+def node_row(duration: float, offline: float) -> Row:
+    cal = calibrate()
+    rtf, count, size, lost = bench_node.node_rtf(ROOT / "msgs_config" / "sensors.yaml", duration)
+    ratio = rtf / offline
+    return Row("bridge_solver + recorder, `--rtf 0`, default catalogue", f"RTF {rtf:.1f}, {lost} lost",
+               f"RTF {offline:.1f} (offline live event)", ratio, "RTF >= 20, >= 0.6x, 0 lost",
+               rtf >= 20.0 and ratio >= 0.6 and lost == 0, cal, f"{1e3 / rtf / cal.python_ms:.2f}",
+               f"{count} messages in {duration:g} s of sim time, {size:.2f} MB bag")
 
 
-MEMORY_SNIPPET = """
-import json, sys
-sys.path.insert(0, {bench!r})
-import bench_node
-print(json.dumps(bench_node.stream_memory({seconds!r})))
-"""
+def launch_row(tmp: Path) -> Row:
+    cal = calibrate()
+    dry = statistics.median(wall([VBI_ROS, "launch", str(E01), "--dry-run"]) for _ in range(3))
+    bag = tmp / "t0_bag"
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([VBI_ROS, "launch", str(E01), "--duration", "1", "--record", str(bag)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    to_t0 = float("nan")
+    assert proc.stdout is not None
+    for line in proc.stdout:
+        if "t = 0: streaming" in line and to_t0 != to_t0:
+            to_t0 = time.perf_counter() - t0
+    status = proc.wait(timeout=300)
+    met = status == 0 and to_t0 <= 5.0
+    return Row("`launch` E01 --record to t = 0", f"{to_t0:.1f} s", f"{dry:.2f} s (`--dry-run`)", to_t0 / dry,
+               "<= 5 s", met, cal, f"{to_t0 * 1e3 / cal.python_ms:.1f}",
+               f"three node processes (recorder, traffic, bridge_solver) started in parallel; exit {status}")
 
 
-def memory_line(seconds: float) -> Line:
-    # In a fresh process, so that memory freed by the other cases cannot hide growth.
-    out = subprocess.run([sys.executable, "-c", MEMORY_SNIPPET.format(bench=str(ROOT / "benchmarks"),
-                                                                      seconds=seconds)],
-                         check=True, capture_output=True, text=True, timeout=3600)
-    marks = json.loads(out.stdout.strip().splitlines()[-1])
-    (t1, first, first_kept), (t2, last, last_kept) = marks[1], marks[-1]
-    growth, kept = last - first, last_kept - first_kept
-    return Line(f"memory, {seconds:g} s random-traffic stream", f"{last_kept:.1f} MB at {t2:.0f} s",
-                f"{first_kept:.1f} MB at {t1:.0f} s", last_kept / first_kept, "flat",
-                kept < 0.01 * first_kept,
-                f"resident set of a fresh process streaming random traffic (600 veh/h each way) after "
-                f"releasing the free heap (as bridge_solver does every minute): {kept:+.1f} MB; "
-                f"without releasing it: {growth:+.1f} MB; met = growth < 1 %")
+def full_rows() -> list[Row]:
+    """The earlier rows: engine fast vs reference, sweep throughput, memory of a long stream."""
+    import bench_all_full
+
+    return [Row(r.case, r.measured, r.baseline, r.ratio, r.target, r.met, calibrate(), "-", r.note)
+            for r in bench_all_full.rows()]
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="skip the 6-vehicle reference run")
-    parser.add_argument("--node-duration", type=float, default=60.0, help="sim s of the node run")
-    parser.add_argument("--sweep-runs", type=int, default=1000)
-    parser.add_argument("--stream-seconds", type=float, default=600.0, help="sim s of the memory run")
+    parser.add_argument("--full", action="store_true", help="also the engine, sweep and memory rows")
+    parser.add_argument("--node-duration", type=float, default=30.0, help="sim s of the node run")
+    parser.add_argument("--live-duration", type=float, default=10.0, help="sim s of the offline live event")
     args = parser.parse_args()
+    from vbi_ros.sweep.run import pin_blas
+
     pin_blas()
-    print(f"machine: {bench_engine.machine()}\n")
-    lines = [*engine_lines(args.quick), per_step_line(), node_line(args.node_duration),
-             sweep_line(args.sweep_runs), memory_line(args.stream_seconds)]
-    print("| case | vbi_ros | reference path (same run) | ratio | target | met |")
-    print("|---|---:|---:|---:|---|---|")
-    for ln in lines:
-        met = "-" if ln.met is None else ("yes" if ln.met else "**no**")
-        print(f"| {ln.case} | {ln.measured} | {ln.baseline} | {ln.ratio:.1f} | {ln.target} | {met} |")
-    print()
-    for ln in lines:
-        if ln.note:
-            print(f"- {ln.case}: {ln.note}")
-    missed = [ln.case for ln in lines if ln.met is False]
-    print(f"\n{'all targets met' if not missed else 'missed: ' + '; '.join(missed)}")
+    start = calibrate()
+    print(f"date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; machine: {os.cpu_count()} cores, "
+          f"load average {os.getloadavg()[0]:.2f}; calibration at start: {start}\n")
+    with tempfile.TemporaryDirectory() as tmp:
+        rows = simulate_rows(Path(tmp))
+        live, offline = live_event_row(args.live_duration)
+        rows += [live, node_row(args.node_duration, offline), launch_row(Path(tmp))]
+    if args.full:
+        rows += full_rows()
+    print("| case | vbi_ros | baseline (same run) | ratio | target | met | calibration | norm |")
+    print("|---|---:|---:|---:|---|---|---|---:|")
+    for r in rows:
+        met = "-" if r.met is None else ("yes" if r.met else "**no**")
+        print(f"| {r.case} | {r.measured} | {r.baseline} | {r.ratio:.2f} | {r.target} | {met} | "
+              f"{r.calibration} | {r.norm} |")
+    print("\nnorm: the row's time in units of the py work unit measured just before it (a figure that "
+          "should reproduce within +-30 % on another day).")
+    for r in rows:
+        if r.note:
+            print(f"- {r.case}: {r.note}")
+    missed = [r.case for r in rows if r.met is False]
+    print(f"\ncalibration at the end: {calibrate()}")
+    print("all targets met" if not missed else "missed: " + "; ".join(missed))
     return 1 if missed else 0
 
 

@@ -96,3 +96,32 @@ def test_nanoseconds_round_like_the_message_builder() -> None:
     assert to_ns(t).tolist() == [messages.to_ns(float(x)) for x in t]
     for ns in (0, 1, 999_999_999, 1_000_000_000, 12_345_678_901_234):
         assert decode_clock(encode_clock(ns)) == ns
+
+
+@pytest.mark.parametrize("names", [[], ["car"], ["a", "truck_2a3"], ["x" * 5, "y" * 6, "zz"]])
+def test_marker_encoder_decodes_to_the_message_rclpy_would_send(names: list[str]) -> None:
+    from visualization_msgs.msg import MarkerArray
+
+    from vbi_ros.nodes.serialize import MarkerEncoder
+
+    rng = np.random.default_rng(len(names))
+    encoder = MarkerEncoder()
+    for t, epoch in [(0.0, 0), (12.345678901, 1_767_225_600_000_000_000)]:
+        x = np.linspace(0.0, 25.0, 41)
+        w = rng.normal(0.0, 1e-3, x.size)
+        vehicles = [(name, np.sort(rng.uniform(-5.0, 30.0, 2 + k))[::-1].copy(), rng.normal(0.0, 1e-3, 2 + k))
+                    for k, name in enumerate(names)]
+        raw = encoder.encode(t, x, w, 200.0, vehicles, epoch_ns=epoch)
+        # rclpy keeps colours as Python floats until it serialises them: compare round trips.
+        want = deserialize_message(serialize_message(messages.markers(t, x, w, 200.0, vehicles, epoch_ns=epoch)),
+                                   MarkerArray)
+        assert len(raw) == len(serialize_message(want))
+        assert deserialize_message(raw, MarkerArray) == want
+        other = TYPESTORE.deserialize_cdr(raw, "visualization_msgs/msg/MarkerArray")
+        assert len(other.markers) == 1 + 2 * len(names)
+        beam = other.markers[0]
+        assert [(p.x, p.z) for p in beam.points] == [(a, 200.0 * b) for a, b in zip(x, w)]
+        assert beam.header.stamp.sec * 1_000_000_000 + beam.header.stamp.nanosec == round(t * 1e9) + epoch
+        for k, (name, wx, _wz) in enumerate(vehicles):
+            assert other.markers[2 * k + 1].ns == f"vehicle/{name}"
+            assert other.markers[2 * k + 2].pose.position.x == float(np.mean(wx))

@@ -83,7 +83,8 @@ from vbi_ros.nodes import messages
 from vbi_ros.nodes.consumers import ConsumerTracker
 from vbi_ros.nodes.qos import profile
 from vbi_ros.nodes.ros_support import declare_bool, declare_float, declare_int, declare_str, declare_str_list
-from vbi_ros.nodes.serialize import ImuEncoder, bridge_imu_encoder, encode_channels, vehicle_imu_encoder
+from vbi_ros.nodes.serialize import (ImuEncoder, MarkerEncoder, bridge_imu_encoder, encode_channels,
+                                     vehicle_imu_encoder)
 from vbi_ros.scenario import build_config, load_scenario
 from vbi_ros.scenario.build import vehicle_entry
 from vbi_ros.sensors.catalogue import Catalogue, Topic, load_catalogue
@@ -227,6 +228,7 @@ class BridgeSolver(Node):
         self._next_waiting_log = 0.0
         self._waiting = "starting"
         self._next_marker = 0.0
+        self._marker_encoder = MarkerEncoder()
         self._next_marker_wall = 0.0
         self._planned: tuple[int, list[Outgoing[Any]], dict[str, int], list[str]] | None = None
         self.exit_status = 0
@@ -714,8 +716,8 @@ class BridgeSolver(Node):
             vehicles = [(names[vid], vb.wheel_x[j], vb.wheel_profile[j])
                         for vid, vb in batch.states.vehicles.items() if vid in names]
             self.queue.push(self._group_topic["markers"], to_ns(t),
-                            messages.markers(t, self.event.beam.node_x, shape.values[k], spec.deflection_scale,
-                                             vehicles, epoch_ns=self.epoch_ns))
+                            self._marker_encoder.encode(t, self.event.beam.node_x, shape.values[k],
+                                                        spec.deflection_scale, vehicles, epoch_ns=self.epoch_ns))
 
     # ------------------------------------------------------------------ release
     def _plan(self, step: int) -> tuple[list[Outgoing[Any]], dict[str, int], list[str]]:

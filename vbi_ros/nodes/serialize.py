@@ -169,3 +169,134 @@ def encode_channels(frame_id: str, names: Sequence[str], t: FloatArray, values: 
         # The first point's length word stays at its place; its doubles move up by 4 bytes.
         data = data[:4] + b"\x00" * 4 + data[4:]
     return ENCAPSULATION + bytes(out) + data
+
+
+class _Cdr:
+    """Little-endian XCDR1 writer (offsets from the byte after the encapsulation header)."""
+
+    def __init__(self) -> None:
+        self.out = bytearray()
+
+    def pad(self, n: int) -> None:
+        self.out += b"\x00" * (_align(len(self.out), n) - len(self.out))
+
+    def u32(self, value: int) -> None:
+        self.pad(4)
+        self.out += struct.pack("<I", value)
+
+    def i32s(self, *values: int) -> None:
+        self.pad(4)
+        self.out += struct.pack(f"<{len(values)}i", *values)
+
+    def stamp(self, ns: int) -> None:
+        sec, nsec = divmod(ns, _NS)
+        self.pad(4)
+        self.out += struct.pack("<iI", sec, nsec)
+
+    def f64(self, values: FloatArray | Sequence[float]) -> None:
+        self.pad(8)
+        self.out += np.asarray(values, dtype="<f8").tobytes()
+
+    def f32(self, *values: float) -> None:
+        self.pad(4)
+        self.out += np.asarray(values, dtype="<f4").tobytes()
+
+    def string(self, text: str) -> None:
+        _string(self.out, text)
+
+    def boolean(self, value: bool) -> None:
+        self.out += b"\x01" if value else b"\x00"
+
+
+def _marker(cdr: _Cdr, ns: str, marker_id: int, kind: int, scale: Sequence[float],
+            color: Sequence[float], n_points: int, slots: dict[str, list[int]]) -> None:
+    """One ``visualization_msgs/Marker`` (Jazzy layout; action ADD, frame ``bridge``, identity
+    orientation, no lifetime, texture or mesh) with room for ``n_points`` points; the offsets
+    of what changes per message (stamp, pose position, scale, points) go to ``slots``."""
+    cdr.pad(4)
+    slots["stamp"].append(len(cdr.out))
+    cdr.stamp(0)
+    cdr.string("bridge")
+    cdr.string(ns)
+    cdr.i32s(marker_id, kind, 0)  # id, type, action ADD
+    cdr.pad(8)
+    slots.setdefault(f"pose{marker_id}", []).append(len(cdr.out))
+    cdr.f64([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, *scale])  # pose (position, orientation), scale
+    cdr.f32(*color)
+    cdr.i32s(0, 0)  # lifetime
+    cdr.boolean(False)  # frame_locked
+    cdr.u32(n_points)
+    if n_points:
+        cdr.pad(8)
+        slots.setdefault(f"points{marker_id}", []).append(len(cdr.out))
+        cdr.f64(np.zeros(3 * n_points))
+    cdr.u32(0)  # colors
+    cdr.string("")  # texture_resource
+    cdr.stamp(0)  # texture: sensor_msgs/CompressedImage (header, format, data)
+    cdr.string("")
+    cdr.string("")
+    cdr.u32(0)
+    cdr.u32(0)  # uv_coordinates
+    cdr.string("")  # text
+    cdr.string("")  # mesh_resource
+    cdr.string("")  # mesh_file: filename, data
+    cdr.u32(0)
+    cdr.boolean(False)  # mesh_use_embedded_materials
+
+
+MARKER_LINE_STRIP, MARKER_CUBE, MARKER_SPHERE_LIST = 4, 1, 7
+"""visualization_msgs/Marker type constants."""
+
+
+class MarkerEncoder:
+    """The scene of :func:`vbi_ros.nodes.messages.markers` as serialised
+    ``visualization_msgs/MarkerArray`` messages: the same message as rclpy writes for it
+    (padding bytes aside, which rclpy leaves unset). The layout is built once per set of
+    vehicles; each message only patches stamps, positions and points into a copy (a Python
+    MarkerArray of 40-odd points costs the node about a millisecond)."""
+
+    def __init__(self) -> None:
+        self._layouts: dict[tuple[int, tuple[tuple[str, int], ...]], tuple[bytes, dict[str, list[int]]]] = {}
+
+    def _layout(self, n_beam: int, vehicles: tuple[tuple[str, int], ...]) -> tuple[bytes, dict[str, list[int]]]:
+        key = (n_beam, vehicles)
+        hit = self._layouts.get(key)
+        if hit is None:
+            cdr = _Cdr()
+            slots: dict[str, list[int]] = {"stamp": []}
+            cdr.u32(1 + 2 * len(vehicles))
+            _marker(cdr, "bridge", 0, MARKER_LINE_STRIP, (0.1, 0.0, 0.0), (0.2, 0.4, 0.9, 1.0), n_beam, slots)
+            for i, (name, n_wheels) in enumerate(vehicles):
+                _marker(cdr, f"vehicle/{name}", 2 * i + 1, MARKER_SPHERE_LIST, (0.9, 0.9, 0.9),
+                        (0.1, 0.1, 0.1, 1.0), n_wheels, slots)
+                _marker(cdr, f"vehicle/{name}", 2 * i + 2, MARKER_CUBE, (0.0, 2.5, 1.8),
+                        (0.9, 0.5, 0.1, 0.8), 0, slots)
+            hit = (ENCAPSULATION + bytes(cdr.out), slots)
+            if len(self._layouts) > 64:  # vehicles come and go: keep the recent layouts
+                self._layouts.clear()
+            self._layouts[key] = hit
+        return hit
+
+    def encode(self, t: float, x: FloatArray, w: FloatArray, scale: float,
+               vehicles: Sequence[tuple[str, FloatArray, FloatArray]], epoch_ns: int = 0) -> bytes:
+        """Arguments as :func:`vbi_ros.nodes.messages.markers`."""
+        template, slots = self._layout(len(x), tuple((name, len(wx)) for name, wx, _ in vehicles))
+        out = bytearray(template)
+        body = memoryview(out)[4:]  # offsets count from the byte after the encapsulation
+        sec, nsec = divmod(int(round(t * 1e9)) + int(epoch_ns), _NS)
+        for off in slots["stamp"]:
+            struct.pack_into("<iI", body, off, sec, nsec)
+        beam = np.column_stack([x, np.zeros(len(x)), scale * np.asarray(w, dtype=np.float64)])
+        off = slots["points0"][0]
+        body[off:off + beam.size * 8] = beam.astype("<f8").tobytes()
+        for i, (_name, wx, wz) in enumerate(vehicles):
+            wx = np.asarray(wx, dtype=np.float64)
+            wz = np.asarray(wz, dtype=np.float64)
+            wheels = np.column_stack([wx, np.zeros(wx.size), scale * wz + 0.45])
+            off = slots[f"points{2 * i + 1}"][0]
+            body[off:off + wheels.size * 8] = wheels.astype("<f8").tobytes()
+            off = slots[f"pose{2 * i + 2}"][0]
+            struct.pack_into("<d", body, off, float(np.mean(wx)))
+            struct.pack_into("<d", body, off + 16, float(scale * np.mean(wz)) + 1.8)
+            struct.pack_into("<d", body, off + 56, float(np.ptp(wx)) + 2.0)  # scale.x
+        return bytes(out)
