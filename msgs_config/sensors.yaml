@@ -92,6 +92,14 @@ vehicles:
     bias: 0.0
     bias_random_walk: 0.0
     resolution: 0.0
+  odometry:                             # the vehicle's own odometry/GNSS (offline paths and bags; not yet
+    type: nav_msgs/msg/Odometry         # published live by bridge_solver): pose.pose.position.x = front axle
+    topic: /vehicles/{name}/odometry    # x along the road [m], twist.twist.linear.x = speed [m/s]
+    qos: sensor_stream
+    unit: m, m/s
+    rate: 10.0
+    position_noise: 0.5                 # m, Gaussian standard deviation (noise on)
+    speed_noise: 0.05                   # m/s, Gaussian standard deviation (noise on)
 
 ground_truth:
   vehicle_state:

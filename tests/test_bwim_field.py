@@ -37,8 +37,9 @@ def _traffic(seed: int, n: int = 80) -> tuple[np.ndarray, dict[int, tuple[str, n
     return t, vehicles
 
 
-def _group(events: list, detectors: dict[str, float]) -> tuple[list, AxleGrouper]:
-    g = AxleGrouper(detectors)
+def _group(events: list, detectors: dict[str, float], lanes: dict[str, int] | None = None
+           ) -> tuple[list, AxleGrouper]:
+    g = AxleGrouper(detectors, lanes=lanes or {})
     out = []
     for e in sorted(events, key=lambda e: e.t):
         d = e.detection()
@@ -80,12 +81,15 @@ def test_min_separation_merges_close_axles() -> None:
     assert events[1].t - events[0].t == pytest.approx(1.2 / 30.0, abs=2e-3)
 
 
-def _accuracy(miss: float, false_rate: float, seed: int) -> dict:
+def _accuracy(miss: float, false_rate: float, seed: int, lanes: bool = False) -> dict:
     t, veh = _traffic(seed)
-    arr = AxleDetectorArray((AxleDetector("ad_left", D_A), AxleDetector("ad_right", D_B)), 1e-3, seed,
-                            miss_probability=miss, false_rate=false_rate)
+    if lanes:  # one detector pair per direction (lane), as on a real site
+        dets = tuple(AxleDetector(f"{n}_{d}", x, s) for n, x in (("l", D_A), ("r", D_B)) for d, s in (("a", 1), ("b", -1)))
+    else:
+        dets = (AxleDetector("ad_left", D_A), AxleDetector("ad_right", D_B))
+    arr = AxleDetectorArray(dets, 1e-3, seed, miss_probability=miss, false_rate=false_rate)
     events = arr.process(t, veh)
-    grouped, g = _group(events, {"ad_left": D_A, "ad_right": D_B})
+    grouped, g = _group(events, {d.id: d.x for d in dets}, {d.id: d.lane for d in dets})
     acc = separation_accuracy(grouped, [e.as_dict() for e in events])
     acc["unexplained"] = len(g.unexplained)
     acc["n_false"] = sum(e.kind == DetectionKind.FALSE for e in events)
@@ -111,6 +115,14 @@ def test_grouping_degrades_gracefully_with_misses_and_false_detections() -> None
     assert acc["complete_found"] >= 0.8 * acc["complete"], acc
     assert acc["accuracy"] >= 0.55, acc
     assert acc["n_false"] > 0 and acc["unexplained"] >= 1
+
+
+def test_lane_detectors_separate_better_with_misses() -> None:
+    shared = _accuracy(0.05, 0.02, 5)
+    lanes = _accuracy(0.05, 0.02, 5, lanes=True)
+    assert _accuracy(0.0, 0.0, 3, lanes=True)["accuracy"] == 1.0
+    assert lanes["accuracy"] > shared["accuracy"], (lanes, shared)
+    assert lanes["complete_found"] >= 0.95 * lanes["complete"], lanes
 
 
 def test_damaged_npz_gets_the_healthy_model_only(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -17,4 +17,16 @@ traffic:
   duration: 420.0                        # s of arrivals
   approach: 50.0                         # m
   min_headway: 2.0                       # s
-min_gross_weight: 35000.0                # N: score heavy vehicles (> 3.5 t) for COST 323
+# COST 323 classes concern vehicles > 3.5 t (vbi_ros.scoring.bwim.MIN_GROSS_WEIGHT)
+axle_detectors:                          # field-like detectors (catalogue overrides, noise on)
+  miss_probability: 0.02                 # per wheel crossing
+  false_rate: 0.005                      # per s and detector
+  min_separation: 0.01                   # s dead time (a 1.1 m tandem at 27 m/s is 41 ms apart)
+  sensors:                               # one pair of detectors per lane (direction), as on a real site
+    - {id: ad_left_l2r, x: 1.0, lane: left_to_right}
+    - {id: ad_right_l2r, x_from_right: 1.0, lane: left_to_right}
+    - {id: ad_left_r2l, x: 1.0, lane: right_to_left}
+    - {id: ad_right_r2l, x_from_right: 1.0, lane: right_to_left}
+cost323:                                 # test conditions of the campaign (COST 323)
+  test_conditions: R2                    # full reproducibility: random traffic
+  environment: I

@@ -78,10 +78,11 @@ class _Det:
 
 
 @dataclass
-class AxleGrouper:
-    """Groups anonymous detections into vehicles (see the module docstring)."""
+class _Line:
+    """The grouping on one pair of detectors (``direction`` 0: both ways; ±1: one lane)."""
 
     detectors: Mapping[str, float]
+    direction: int = 0
     gap_threshold: float = 9.0  # m
     min_speed: float = 8.0  # m/s
     max_speed: float = 50.0  # m/s
@@ -96,7 +97,7 @@ class AxleGrouper:
 
     def __post_init__(self) -> None:
         if len(self.detectors) < 2:
-            raise ScenarioError(f"axle grouping: needs two axle detectors, got {sorted(self.detectors)}")
+            raise ScenarioError(f"axle grouping: needs two axle detectors per lane, got {sorted(self.detectors)}")
         for name, value, ok, allowed in (
                 ("gap_threshold", self.gap_threshold, self.gap_threshold > 0, "must be > 0 m"),
                 ("min_speed", self.min_speed, self.min_speed > 0, "must be > 0 m/s"),
@@ -164,11 +165,15 @@ class AxleGrouper:
         unpaired: list[_Det] = []
         undecided_from = math.inf
         anchors = []
+        entry_only = {1: self.p, -1: self.q}.get(self.direction)
         for e in self._pending:
             if not final and e.d.t + self.horizon + self.margin > now:
                 undecided_from = e.d.t
                 break
-            anchors.append(e)
+            if entry_only is None or e.d.detector == entry_only:
+                anchors.append(e)
+            else:
+                unpaired.append(e)  # an exit detection; used if it pairs with an entry
         for min_pairs in (2, 1):  # vehicles have >= 2 axles; single pairs (misses) last
             for e in anchors:
                 if e.used:
@@ -207,6 +212,7 @@ class AxleGrouper:
                     times[other][k] = b.d.t
                     members += [a, b]
                 vehicles.append((direction, speed, times, members, 0.0))
+        unpaired = [x for x in unpaired if not x.used]
         for e in anchors:
             if not e.used:
                 e.used = True
@@ -244,9 +250,7 @@ class AxleGrouper:
         return out, leftovers
 
     def poll(self, now: float, final: bool = False) -> list[GroupedVehicle]:
-        """Vehicles complete at data time ``now`` (all pending ones when ``final``), removed
-        from the pending detections; unpaired detections that can no longer be explained go
-        to :attr:`unexplained`."""
+        """See :meth:`AxleGrouper.poll`."""
         vehicles, leftovers = self._pass(now, final)
         released: list[GroupedVehicle] = []
         done: set[int] = set()
@@ -264,6 +268,63 @@ class AxleGrouper:
                 self.unexplained.append(x.d)
         self._pending = [x for x in self._pending if id(x) not in done]
         return released
+
+
+@dataclass
+class AxleGrouper:
+    """Groups anonymous detections into vehicles (see the module docstring). ``lanes``
+    {detector: +1 | −1 | 0} (default 0: detectors across the road, both directions): with lane
+    detectors, each lane's outermost pair is grouped on its own, in its direction only."""
+
+    detectors: Mapping[str, float]
+    gap_threshold: float = 9.0  # m
+    min_speed: float = 8.0  # m/s
+    max_speed: float = 50.0  # m/s
+    time_tolerance: float = 0.006  # s
+    speed_tolerance: float = 0.002  # relative
+    margin: float = 0.2  # s
+    prefix: str = "veh"
+    lanes: Mapping[str, int] = field(default_factory=dict)
+    unexplained: list[AxleDetection] = field(default_factory=list)
+    _count: int = 0
+
+    def __post_init__(self) -> None:
+        opts = dict(gap_threshold=self.gap_threshold, min_speed=self.min_speed, max_speed=self.max_speed,
+                    time_tolerance=self.time_tolerance, speed_tolerance=self.speed_tolerance, margin=self.margin)
+        by_lane: dict[int, dict[str, float]] = {}
+        for det, x in self.detectors.items():
+            by_lane.setdefault(int(self.lanes.get(det, 0)), {})[det] = float(x)
+        self._lines = {lane: _Line(dets, lane, **opts) for lane, dets in sorted(by_lane.items())}  # type: ignore[arg-type]
+        self._line_of = {det: lane for lane, dets in by_lane.items() for det in dets}
+
+    def add(self, detection: AxleDetection) -> None:
+        lane = self._line_of.get(detection.detector)
+        if lane is not None:
+            self._lines[lane].add(detection)
+
+    @property
+    def pending_from(self) -> float:
+        """Time of the earliest detection not yet released in a vehicle (inf if none)."""
+        return min((ln.pending_from for ln in self._lines.values()), default=math.inf)
+
+    @property
+    def horizon(self) -> float:
+        return max(ln.horizon for ln in self._lines.values())
+
+    def poll(self, now: float, final: bool = False) -> list[GroupedVehicle]:
+        """Vehicles complete at data time ``now`` (all pending ones when ``final``), removed
+        from the pending detections, in order of first detection; unpaired detections that can
+        no longer be explained go to :attr:`unexplained`."""
+        found = sorted((gv for ln in self._lines.values() for gv in ln.poll(now, final)), key=lambda g: g.first_t)
+        out = []
+        for gv in found:
+            self._count += 1
+            out.append(GroupedVehicle(f"{self.prefix}{self._count:04d}", gv.direction, gv.speed, gv.times,
+                                      gv.paired_axles, gv.one_sided_axles))
+        for ln in self._lines.values():
+            self.unexplained += ln.unexplained
+            ln.unexplained = []
+        return out
 
 
 def separation_accuracy(vehicles: Sequence[GroupedVehicle], truth: Sequence[Mapping[str, object]],

@@ -31,6 +31,7 @@ FloatArray = NDArray[np.float64]
 IMU_TYPE = "sensor_msgs/msg/Imu"
 TRAJ_TYPE = "trajectory_msgs/msg/JointTrajectory"
 STRING_TYPE = "std_msgs/msg/String"
+ODOMETRY_TYPE = "nav_msgs/msg/Odometry"
 
 
 class StreamBagSink:
@@ -83,6 +84,9 @@ class StreamBagSink:
                                 encode_channels(group, channels, t, values, epoch_ns=self.epoch_ns))
             return
         name, kind = parsed
+        if kind == VehicleGroup.ODOMETRY:
+            self._write_odometry(name, t, values)
+            return
         if kind == VehicleGroup.IMU and cat.vehicles.imu.type == IMU_TYPE:
             topic = cat.vehicles.imu.topic.format(name=name)
             if topic not in self._imu:
@@ -94,6 +98,25 @@ class StreamBagSink:
             self._write_raw(spec.topic.format(name=name), TRAJ_TYPE,
                             self.epoch_ns + messages.to_ns(float(t[0])),
                             encode_channels(f"{name}/{kind.value}", channels, t, values, epoch_ns=self.epoch_ns))
+
+    def _write_odometry(self, name: str, t: FloatArray, values: FloatArray) -> None:
+        """One nav_msgs/Odometry per sample: pose.pose.position.x = x [m] (front axle along the
+        road), twist.twist.linear.x = speed [m/s], variances on the diagonals."""
+        from nav_msgs.msg import Odometry
+
+        spec = self.catalogue.vehicles.odometry
+        topic = spec.topic.format(name=name)
+        for k in range(t.size):
+            msg = Odometry()
+            msg.header.stamp = messages.stamp(float(t[k]), self.epoch_ns)
+            msg.header.frame_id = "road"
+            msg.child_frame_id = f"{name}/front_axle"
+            msg.pose.pose.position.x = float(values[k, 0])
+            msg.pose.pose.orientation.w = 1.0
+            msg.twist.twist.linear.x = float(values[k, 1])
+            msg.pose.covariance[0] = float(spec.position_noise) ** 2
+            msg.twist.covariance[0] = float(spec.speed_noise) ** 2
+            self._write(topic, ODOMETRY_TYPE, float(t[k]), msg)
 
     def axle_detection(self, detection: AxleDetection) -> None:
         self._write(self.catalogue.bridge.axle_detectors.topic, STRING_TYPE, detection.t,

@@ -6,11 +6,14 @@ A monitoring algorithm is one class that follows :class:`MonitoringAlgorithm`. T
 1. ``configure(context)`` once, with an :class:`AlgorithmContext`: bridge length, every sensor
    group of the catalogue (ids, positions, rates, gauge data), the axle detectors, the model's
    EI and natural frequencies when a model is known.
-2. ``on_samples(group, channels, t, values)`` and ``on_axle_event(event)`` as data arrives, in
+2. ``on_samples(group, channels, t, values)`` and ``on_axle_event(detection)`` (an anonymous
+   :class:`~vbi_ros.sensors.axle_detectors.AxleDetection`: detector, t, x) as data arrives, in
    roughly increasing time. ``group`` is a bridge group name (``"strain_gauges"``,
    ``"accelerometers"``, ``"displacements"``) or a vehicle group
    ``"vehicles/<name>/imu"`` (channels ``accel_z``, ``pitch_rate``) /
-   ``"vehicles/<name>/axle_accelerometers"`` (channels ``axle1``..), see :func:`vehicle_group`.
+   ``"vehicles/<name>/axle_accelerometers"`` (channels ``axle1``..) /
+   ``"vehicles/<name>/odometry"`` (channels ``x``, ``speed``: the vehicle's own odometry/GNSS,
+   offline paths and bags), see :func:`vehicle_group`.
    ``t`` (m,) are sample times [s of sim time], ``values`` (m, len(channels)) in the units of the
    catalogue (strain m/m, accelerations m/s² with gravity). ``channels`` may be a subset of the
    group's channels (a bag stores one accelerometer per topic) and the chunking of the stream
@@ -40,7 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vbi_ros.core.beam import BeamSpec
-from vbi_ros.sensors.axle_detectors import AxleDetector, AxleEvent
+from vbi_ros.sensors.axle_detectors import AxleDetection, AxleDetector
 from vbi_ros.sensors.catalogue import Catalogue
 
 FloatArray = NDArray[np.float64]
@@ -57,6 +60,7 @@ class Requirement(str, Enum):
     AXLE_DETECTORS = "axle_detectors"
     VEHICLE_IMU = "vehicle_imu"
     VEHICLE_AXLES = "vehicle_axle_accelerometers"
+    VEHICLE_ODOMETRY = "vehicle_odometry"
 
 
 class VehicleGroup(str, Enum):
@@ -64,6 +68,7 @@ class VehicleGroup(str, Enum):
 
     IMU = "imu"
     AXLES = "axle_accelerometers"
+    ODOMETRY = "odometry"  # the vehicle's own position x [m] and speed [m/s] (vbi_ros.sensors.odometry)
 
 
 def vehicle_group(name: str, kind: VehicleGroup) -> str:
@@ -126,6 +131,7 @@ class AlgorithmContext:
             "groups": {g.name: {"ids": list(g.ids), "positions": list(g.positions), "rate": g.rate,
                                 "unit": g.unit} for g in self.groups},
             "axle_detectors": {d.id: d.x for d in self.axle_detectors},
+            "axle_detector_lanes": {d.id: d.lane for d in self.axle_detectors},
             "flexural_rigidity": self.flexural_rigidity,
             "frequencies_hz": list(self.frequencies_hz[:3]),
             "source": self.source,
@@ -145,7 +151,7 @@ def build_context(catalogue: Catalogue, bridge_length: float, beam_spec: BeamSpe
             name, tuple(s.id for s in spec.sensors),
             tuple(float(s.position(bridge_length)) for s in spec.sensors), float(spec.rate),
             spec.unit, float(spec.gauge_length), float(spec.neutral_axis_distance)))
-    detectors = tuple(AxleDetector(s.id, float(s.position(bridge_length)))
+    detectors = tuple(AxleDetector(s.id, float(s.position(bridge_length)), s.lane_sign)
                       for s in br.axle_detectors.sensors)
     ei = beam_spec.youngs_modulus * beam_spec.second_moment_of_area if beam_spec is not None else None
     return AlgorithmContext(bridge_length, tuple(groups), detectors, float(catalogue.vehicles.imu.rate),
@@ -170,8 +176,8 @@ class MonitoringAlgorithm(Protocol):
                    values: FloatArray) -> None:
         """Samples ``values`` (m, len(channels)) at times ``t`` (m,) of ``group``."""
 
-    def on_axle_event(self, event: AxleEvent) -> None:
-        """A wheel crossed an axle detector."""
+    def on_axle_event(self, event: AxleDetection) -> None:
+        """An axle detector reported a detection (detector id, time, position: no vehicle)."""
 
     def finish(self) -> None:
         """End of data: process everything still pending."""

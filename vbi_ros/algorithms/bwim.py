@@ -297,7 +297,8 @@ class MosesBwim:
         self._buffers = {s.id: _Buffer() for s in sections}
         if self.il_source == InfluenceLineSource.CALIBRATED and self.calibration_file:
             self._load_calibration(Path(self.calibration_file))
-        self.grouper = AxleGrouper(self.detectors, **self.grouping)
+        self.lanes = {d.id: d.lane for d in context.axle_detectors}
+        self.grouper = AxleGrouper(self.detectors, lanes=self.lanes, **self.grouping)
         if self.il_source == InfluenceLineSource.CALIBRATED and not self._cal_entries and not self._calibrated:
             raise ValueError("influence_line='calibrated' needs 'calibration' trucks or a 'calibration_file'")
 

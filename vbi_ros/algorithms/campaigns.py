@@ -22,6 +22,7 @@ from typing import Any
 
 import yaml
 
+from vbi_ros.algorithms.axle_grouping import AxleGrouper, separation_accuracy
 from vbi_ros.algorithms.bwim import MosesBwim
 from vbi_ros.algorithms.driveby import DriveByFrequency
 from vbi_ros.algorithms.runner import Replay, RunReport, run_on_event, run_on_result
@@ -30,8 +31,10 @@ from vbi_ros.core.simulate import simulate
 from vbi_ros.live.event import LiveEvent
 from vbi_ros.scenario import build_config, load_scenario
 from vbi_ros.scenario.build import vehicle_entry
+from vbi_ros.scoring.cost323 import Conditions
 from vbi_ros.scoring.driveby import detectability, estimates, score_driveby
 from vbi_ros.scoring.score import score
+from vbi_ros.sensors.axle_detectors import DetectionKind
 from vbi_ros.sensors.catalogue import load_catalogue
 from vbi_ros.traffic.catalogue import load_catalogue as load_vehicle_catalogue
 from vbi_ros.traffic.catalogue import validate_vehicle
@@ -58,13 +61,26 @@ def _log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
+def campaign_catalogue(spec: dict[str, Any]) -> Any:
+    """The sensor catalogue with the campaign's ``axle_detectors`` overrides (miss_probability,
+    false_rate, min_separation, timing_jitter)."""
+    cat = load_catalogue()
+    over = spec.get("axle_detectors") or {}
+    if not over:
+        return cat
+    ad = cat.bridge.axle_detectors.model_validate({**cat.bridge.axle_detectors.model_dump(), **over})
+    return cat.model_copy(update={"bridge": cat.bridge.model_copy(update={"axle_detectors": ad})})
+
+
 def _run_injected(scenario: Path, entries: list[tuple[dict[str, Any], float]], algos: list[Any],
-                  noise: bool, seed: int, tail: float = 3.0) -> tuple[list[RunReport], list[dict[str, Any]], Any]:
+                  noise: bool, seed: int, tail: float = 3.0, catalogue: Any = None,
+                  axle_truth: list[Any] | None = None) -> tuple[list[RunReport], list[dict[str, Any]], Any]:
     """Queue scenario vehicle ``entries`` (with start times) into a LiveEvent of ``scenario``
-    and run every algorithm over it (one pass of the engine per algorithm)."""
+    and run every algorithm over it (one pass of the engine per algorithm). The ground truth of
+    the axle detections of the last pass goes to ``axle_truth``."""
     loaded = load_scenario(scenario)
     config = replace(build_config(loaded), vehicles=())
-    cat = load_catalogue()
+    cat = catalogue or load_catalogue()
     reports = []
     truth: list[dict[str, Any]] = []
     for algo in algos:
@@ -82,12 +98,16 @@ def _run_injected(scenario: Path, entries: list[tuple[dict[str, Any], float]], a
 
             def axle_detection(self, d: Any) -> None: ...
 
-            def axle_truth(self, e: Any) -> None: ...
+            def axle_truth(self, e: Any) -> None:
+                if axle_truth is not None:
+                    axle_truth.append(e)
 
             def vehicle(self, rec: Any) -> None:
                 records.append(dict(rec))
 
         t0 = time.time()
+        if axle_truth is not None:
+            axle_truth.clear()
         reports.append(run_on_event(algo, event, last + tail, extra_sinks=[_Truth()],
                                     progress=lambda t: _log(f"  t = {t:.0f} s ({time.time() - t0:.0f} s wall)")))
         truth = records
@@ -109,19 +129,25 @@ def calibration(out: Path, quick: bool = False) -> dict[str, Any]:
                              "motion": {"direction": "left_to_right", "start_x": -approach, "speed": float(v)}}, t))
             t += float(spec["spacing_time"])
             names.setdefault(truck, []).append(v)
-    # Known loads of the calibration trucks (first crossing of each) from the built models.
-    cal: dict[str, list[float]] = {}
-    for entry, _ in entries:
+    # Known loads of the calibration trucks (first crossing of each) from the built models,
+    # known to the operator by their crossing time (front axle at x = 0), not by a name.
+    cal: list[dict[str, Any]] = []
+    cal_trucks: set[str] = set()
+    for entry, start in entries:
         truck = str(entry["name"]).rsplit("_", 1)[0]
-        if not any(k.startswith(truck) for k in cal):
+        if truck not in cal_trucks:
+            cal_trucks.add(truck)
             model = vehicle_entry(validate_vehicle(entry, "calibration"), 0, 25.0).model
-            cal[str(entry["name"])] = [float(a) for a in model.static_wheel_loads]
+            cal.append({"t": start + approach / float(entry["motion"]["speed"]),
+                        "axle_loads": [float(a) for a in model.static_wheel_loads]})
     algos = [MosesBwim(), MosesBwim(influence_line="calibrated", calibration=cal)]
     reports, truth, config = _run_injected(BENCHMARKS / spec["scenario"], entries, algos,
                                            bool(spec["noise"]), int(spec["seed"]))
     gt = {"vehicles": truth, "bridge": _bridge_truth(config)}
     out_doc = {"model": reports[0].as_dict(), "calibrated": reports[1].as_dict()}
-    weighed = [r for r in reports[1].results if r.get("vehicle") not in cal]
+    cal_times = [c["t"] for c in cal]
+    weighed = [r for r in reports[1].results
+               if not any(abs(float(r.get("t", -1e9)) - tc) < 1.0 for tc in cal_times)]
     scores = {"model_influence_line": score(reports[0].results, gt),
               "calibrated_influence_line": score(weighed, gt)}
     _write(out, "calibration", out_doc, gt, scores)
@@ -142,24 +168,80 @@ def traffic(out: Path, quick: bool = False) -> dict[str, Any]:
     offset = max(0.0, -min(v.start_time for v in vehicles))
     entries = [(dict(v.entry), v.start_time + offset) for v in vehicles]
     _log(f"traffic: {len(vehicles)} vehicles over {duration:g} s")
-    reports, _, config = _run_injected(BENCHMARKS / spec["scenario"], entries, [MosesBwim()],
-                                       bool(spec["noise"]), int(spec["seed"]))
+    cat = campaign_catalogue(spec)
+    axle_truth: list[Any] = []
+    bwim = MosesBwim(**(spec.get("bwim") or {}))
+    reports, _, config = _run_injected(BENCHMARKS / spec["scenario"], entries, [bwim],
+                                       bool(spec["noise"]), int(spec["seed"]), catalogue=cat, axle_truth=axle_truth)
     truth = []
     for v in vehicles:
         g = to_ground_truth(v)
         g.pop("entry")
         g["arrival_time"] += offset
         truth.append(g)
-    gt = {"vehicles": truth, "bridge": _bridge_truth(config), "time_offset": offset}
-    heavy = [g for g in truth if g["gross_weight"] >= float(spec["min_gross_weight"])]
-    scores = {"all_vehicles": score(reports[0].results, gt),
-              "heavy_vehicles": score(reports[0].results, {"vehicles": heavy}),
-              "heavy_vehicles_incl_multiple_presence": score(reports[0].results, {"vehicles": heavy},
-                                                             include_multiple=True)}
-    for s in scores.values():  # vehicles outside the subset are "unmatched", not errors
-        s["bwim"].pop("unmatched_results", None)
+    gt = {"vehicles": truth, "bridge": _bridge_truth(config), "time_offset": offset,
+          "axle_detections": [e.as_dict() for e in axle_truth]}
+    cond = spec.get("cost323") or {}
+    conditions = Conditions.parse(str(cond.get("test_conditions", "R2")), str(cond.get("environment", "I")))
+    scores = {"single_presence": score(reports[0].results, gt, conditions=conditions),
+              "incl_multiple_presence": score(reports[0].results, gt, include_multiple=True, conditions=conditions)}
+    # separation accuracy of the grouping the BWIM uses, on the same anonymous detections
+    grouper = AxleGrouper(bwim.detectors, lanes=bwim.lanes, **bwim.grouping)
+    grouped = []
+    for e in sorted(axle_truth, key=lambda e: e.t):
+        d = e.detection()
+        if d is not None:
+            grouper.add(d)
+    grouped = grouper.poll(math.inf, final=True)
+    sep = separation_accuracy(grouped, gt["axle_detections"])
+    scores["separation"] = {k: v for k, v in sep.items() if k != "wrong_groups"} | {
+        "detector_events": {k.value: sum(e.kind == k for e in axle_truth) for k in DetectionKind},
+        "unexplained_detections": len(grouper.unexplained)}
     _write(out, "traffic", reports[0].as_dict(), gt, scores)
+    write_table(out / "traffic_table.parquet", reports[0].results, gt, scores)
     return scores
+
+
+def write_table(path: Path, results: list[dict[str, Any]], ground_truth: dict[str, Any],
+                scores: dict[str, Any]) -> None:
+    """One Parquet table of a BWIM campaign: a row per true vehicle and per unmatched result
+    (truth, result, status, outcome, errors per criterion), the scores as JSON in the table
+    metadata (``vbi_ros.scores``)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from vbi_ros.scoring.bwim import MIN_GROSS_WEIGHT, gross_weight, match, score_vehicle, truth_vehicles
+
+    bwim = [r for r in results if r.get("kind") == "bwim"]
+    truths = truth_vehicles(ground_truth)
+    pairs, extra, missed = match(bwim, truths)
+    rows: list[dict[str, Any]] = []
+
+    def row(r: dict[str, Any] | None, t: dict[str, Any] | None, outcome: str) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "truth": t.get("name") if t else None, "truth_class": t.get("class_name") if t else None,
+            "truth_arrival_time": t.get("arrival_time") if t else None,
+            "truth_gross_weight": gross_weight(t) if t else None,
+            "truth_n_axles": len(t["static_axle_loads"]) if t else None,
+            "heavy": bool(t and gross_weight(t) > MIN_GROSS_WEIGHT),
+            "result": r.get("vehicle") if r else None, "result_t": r.get("t") if r else None,
+            "status": r.get("status") if r else None,
+            "gross_weight": r.get("gross_weight") if r else None,
+            "n_axles": r.get("n_axles") if r else None, "speed": r.get("speed") if r else None,
+            "outcome": outcome}
+        errs = score_vehicle(r, t).errors if (r and t and r.get("status") in ("ok", "multiple_presence")) else {}
+        for c in ("gross_weight", "single_axle", "group_of_axles", "axle_of_group", "speed", "axle_spacing"):
+            vals = [x for x in errs.get(c, []) if math.isfinite(x)]
+            out[f"error_{c}_percent"] = vals
+        return out
+
+    for i, j in pairs:
+        rows.append(row(bwim[i], truths[j], "matched"))
+    rows += [row(None, truths[j], "missed") for j in missed]
+    rows += [row(bwim[i], None, "spurious") for i in extra]
+    table = pa.Table.from_pylist(rows)
+    table = table.replace_schema_metadata({"vbi_ros.scores": json.dumps(scores, default=_json_default)})
+    pq.write_table(table, path)
 
 
 def driveby(out: Path, quick: bool = False) -> dict[str, Any]:

@@ -32,6 +32,7 @@ class TopicKind(str, Enum):
     BRIDGE_IMU = "bridge_imu"  # one accelerometer
     VEHICLE_IMU = "vehicle_imu"
     VEHICLE_AXLES = "vehicle_axles"
+    VEHICLE_ODOMETRY = "vehicle_odometry"
     AXLE_EVENTS = "axle_events"  # anonymous detections (what algorithms see)
     AXLE_TRUTH = "axle_truth"  # their ground truth (never given to algorithms)
     VEHICLE_LIST = "vehicle_list"
@@ -85,7 +86,8 @@ class MessageDecoder:
         self._static[catalogue.ground_truth.vehicles_list.topic] = TopicRoute(TopicKind.VEHICLE_LIST)
         v = catalogue.vehicles
         self._vehicle = [(_template_regex(v.imu.topic), TopicKind.VEHICLE_IMU),
-                         (_template_regex(v.axle_accelerometers.topic), TopicKind.VEHICLE_AXLES)]
+                         (_template_regex(v.axle_accelerometers.topic), TopicKind.VEHICLE_AXLES),
+                         (_template_regex(v.odometry.topic), TopicKind.VEHICLE_ODOMETRY)]
 
     def route(self, topic: str) -> TopicRoute | None:
         """How to decode ``topic``; None for topics algorithms do not see."""
@@ -116,6 +118,8 @@ class MessageDecoder:
             return (br.axle_detectors.topic,)
         if requirement == Requirement.VEHICLE_IMU:
             return (v.imu.topic,)
+        if requirement == Requirement.VEHICLE_ODOMETRY:
+            return (v.odometry.topic,)
         return (v.axle_accelerometers.topic,)
 
     def missing(self, requirements: Iterable[str], topics: Iterable[str]) -> list[str]:
@@ -154,6 +158,10 @@ class MessageDecoder:
             return [Samples(vehicle_group(route.group, VehicleGroup.IMU), ("accel_z", "pitch_rate"),
                                np.array([(_stamp(msg) - self.epoch_ns) * 1e-9]),
                                np.array([[float(msg.linear_acceleration.z), float(msg.angular_velocity.y)]]))]
+        if kind == TopicKind.VEHICLE_ODOMETRY:
+            return [Samples(vehicle_group(route.group, VehicleGroup.ODOMETRY), ("x", "speed"),
+                            np.array([(_stamp(msg) - self.epoch_ns) * 1e-9]),
+                            np.array([[float(msg.pose.pose.position.x), float(msg.twist.twist.linear.x)]]))]
         if kind == TopicKind.AXLE_EVENTS:
             return [AxleDetection.from_json(str(msg.data))]
         if kind == TopicKind.AXLE_TRUTH:

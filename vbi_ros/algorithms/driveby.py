@@ -1,10 +1,13 @@
 """Reference drive-by (indirect) bridge-frequency identification (PHYSICS_NOTES §4).
 
-For each vehicle crossing (its on-bridge window from the anonymous axle detections, grouped
-into vehicles by timing (:class:`~vbi_ros.algorithms.axle_grouping.AxleGrouper`): the
-instrumented axle from x = 0 to x = L at the detected speed; the crossing is attributed to the
-instrumented vehicle whose own data stream covers the window, and is ``ambiguous`` when
-several do), the spectrum of
+For each crossing of an instrumented vehicle, the on-bridge window of the instrumented axle
+(from x = 0 to x = L) and the speed come **from the vehicle alone** (``timing="odometry"``,
+default): a straight-line fit x = a + b·t of the vehicle's own odometry/GNSS positions
+(``vehicles/<name>/odometry``, front axle, noisy) near the bridge, the axle ``axle_offset`` m
+behind the front axle, the bridge at 0..L of the road. (``timing="axle_detectors"``: the
+window from the bridge's anonymous axle detections, grouped into vehicles by timing
+(:class:`~vbi_ros.algorithms.axle_grouping.AxleGrouper`), and attributed to the instrumented
+vehicle whose own stream covers it, ``ambiguous`` when several do.) The spectrum of
 
 * the **axle** acceleration (channel ``axle<k>`` of ``vehicles/<name>/axle_accelerometers``),
 * the **body** acceleration (``accel_z`` of ``vehicles/<name>/imu``), and
@@ -39,6 +42,10 @@ from vbi_ros.algorithms.bwim import DETECTION_LAG, TrackedVehicle, tracked
 from vbi_ros.sensors.axle_detectors import AxleDetection
 
 FloatArray = NDArray[np.float64]
+
+
+ODOMETRY_REACH = 20.0
+"""m: odometry samples from this far before the bridge to this far after it enter the fit."""
 
 
 class Signal(str, Enum):
@@ -96,13 +103,20 @@ def spectrum_peak(t: FloatArray, x: FloatArray, band: tuple[float, float], zero_
 class DriveByFrequency:
     """First bridge frequency from each crossing vehicle (see the module docstring)."""
 
-    requires: ClassVar[tuple[str, ...]] = (Requirement.AXLE_DETECTORS.value,)
+    requires: ClassVar[tuple[str, ...]] = (Requirement.VEHICLE_ODOMETRY.value,)
 
     def __init__(self, axle: int = 1, vehicle_frequency_hz: float | Mapping[str, float] | None = None,
                  body_frequency_hz: float | Mapping[str, float] | None = None,
                  band_hz: Sequence[float] | None = None, zero_pad: int = 16, vehicles: Sequence[str] | None = None,
                  margin: float = 0.5, primary: str = "contact", edge_fraction: float = 0.02,
-                 min_speed: float = 1.0, gap_threshold: float = 9.0) -> None:
+                 min_speed: float = 1.0, gap_threshold: float = 9.0, timing: str = "odometry",
+                 axle_offset: float = 0.0) -> None:
+        if timing not in ("odometry", "axle_detectors"):
+            raise ValueError(f"timing = {timing!r}: must be 'odometry' (the vehicle's own stream) or "
+                             "'axle_detectors' (the bridge's)")
+        self.timing = timing
+        self.axle_offset = float(axle_offset)
+        self._odo: dict[str, _Series] = {}
         self.edge_fraction = float(edge_fraction)
         self.grouping = {"min_speed": float(min_speed), "gap_threshold": float(gap_threshold)}
         self.axle = int(axle)
@@ -123,7 +137,9 @@ class DriveByFrequency:
         self.length = context.bridge_length
         self.detectors = {d.id: d.x for d in context.axle_detectors}
         self.model_f1 = context.frequencies_hz[0] if context.frequencies_hz else None
-        self.grouper = AxleGrouper(self.detectors, **self.grouping)
+        if self.timing == "axle_detectors":
+            self.grouper = AxleGrouper(self.detectors, lanes={d.id: d.lane for d in context.axle_detectors},
+                                       **self.grouping)
         if self.band is None:
             self.band = (0.5 * self.model_f1, 1.5 * self.model_f1) if self.model_f1 else (1.0, 30.0)
 
@@ -140,7 +156,9 @@ class DriveByFrequency:
         name, kind = parsed
         if (self.only is not None and name not in self.only) or name in self._processed:
             return
-        if kind == VehicleGroup.AXLES:
+        if kind == VehicleGroup.ODOMETRY:
+            self._odo.setdefault(name, _Series()).add(t, values[:, channels.index("x")])
+        elif kind == VehicleGroup.AXLES:
             ch = f"axle{self.axle}"
             if ch in channels:
                 self._axles.setdefault(name, _Series()).add(t, values[:, channels.index(ch)])
@@ -149,7 +167,8 @@ class DriveByFrequency:
         self._process(final=False)
 
     def on_axle_event(self, event: AxleDetection) -> None:
-        self.grouper.add(event)
+        if self.timing == "axle_detectors":
+            self.grouper.add(event)
 
     def _owner(self, w: tuple[float, float]) -> tuple[str | None, list[str]]:
         """The instrumented vehicle whose own stream covers the window ``w`` (None when
@@ -180,7 +199,42 @@ class DriveByFrequency:
     def _data_time(self) -> float:
         return max((x.latest for x in (*self._axles.values(), *self._body.values())), default=-math.inf)
 
+    def _odometry_window(self, name: str, final: bool) -> tuple[float, float, float] | None:
+        """(t_in, t_out, speed) of the instrumented axle on the bridge from the vehicle's own
+        odometry, None while the crossing is not complete (or never happens)."""
+        t, x = self._odo[name].window(-math.inf, math.inf)
+        near = (x > -ODOMETRY_REACH) & (x < self.length + ODOMETRY_REACH)
+        if np.count_nonzero(near) < 5:
+            return None
+        b, a = np.polyfit(t[near], x[near], 1)
+        if abs(b) < 0.1:
+            return None
+        d = 1.0 if b > 0 else -1.0
+        entry, exit_ = (0.0, self.length) if d > 0 else (self.length, 0.0)
+        far = self.length + ODOMETRY_REACH if d > 0 else -ODOMETRY_REACH
+        if not final and d * (x[-1] - far) <= 0:
+            return None  # wait until the fit's samples are all in: the result does not depend on chunking
+        t_in = (entry + d * self.axle_offset - a) / b
+        t_out = (exit_ + d * self.axle_offset - a) / b
+        if not (t[near][0] <= t_in and t_out <= t[near][-1] + 1.0):
+            return None
+        return float(t_in), float(t_out), float(abs(b))
+
     def _process(self, final: bool) -> None:
+        if self.timing == "odometry":
+            for name in list(self._odo):
+                if name in self._processed or (self.only is not None and name not in self.only):
+                    continue
+                got = self._odometry_window(name, final)
+                if got is None:
+                    continue
+                t_in, t_out, speed = got
+                series = [x for x in (self._axles.get(name), self._body.get(name)) if x is not None]
+                if not final and (not series or min(x.latest for x in series) < t_out + self.margin):
+                    continue
+                self._processed.add(name)
+                self._analyse(name, speed, (t_in, t_out))
+            return
         for gv in self.grouper.poll(self._data_time() - DETECTION_LAG, final):
             v = tracked(gv, self.detectors, self.length)
             self._vehicles[v.name] = v
@@ -205,16 +259,17 @@ class DriveByFrequency:
                 continue
             if self.only is not None and name not in self.only:
                 continue
-            self._analyse(name, v, w)
+            assert v.geometry is not None
+            self._analyse(name, v.geometry.speed, w)
 
-    def _analyse(self, name: str, v: TrackedVehicle, w: tuple[float, float]) -> None:
-        assert v.geometry is not None and self.band is not None
+    def _analyse(self, name: str, speed: float, w: tuple[float, float]) -> None:
+        assert self.band is not None
         band = (float(self.band[0]), float(self.band[1]))
         T = w[1] - w[0]
         out: dict[str, Any] = {"kind": "driveby", "vehicle": name, "t": w[0], "status": "ok",
-                               "speed": v.geometry.speed, "record_length_s": T,
+                               "speed": speed, "record_length_s": T, "timing": self.timing,
                                "resolution_hz": 1.0 / T if T > 0 else None,
-                               "shift_hz": v.geometry.speed / (2 * self.length), "band_hz": list(band),
+                               "shift_hz": speed / (2 * self.length), "band_hz": list(band),
                                "model_f1_hz": self.model_f1}
         fa = self._freq(self.vehicle_frequency, name)
         fb = self._freq(self.body_frequency, name)

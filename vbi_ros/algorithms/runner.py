@@ -46,6 +46,8 @@ from vbi_ros.core.vehicle import VehicleModel
 from vbi_ros.errors import VbiError
 from vbi_ros.sensors.axle_detectors import AxleDetection, AxleDetector, AxleEvent, crossing_times, detector_array
 from vbi_ros.sensors.catalogue import Catalogue, load_catalogue
+from vbi_ros.sensors.odometry import CHANNELS as ODOMETRY_CHANNELS
+from vbi_ros.sensors.odometry import OdometryStream
 from vbi_ros.sensors.stream import SensorStream
 
 FloatArray = NDArray[np.float64]
@@ -344,7 +346,7 @@ def _rotational_acceleration(result: SimulationResult) -> FloatArray:
 
 
 def detectors_of(catalogue: Catalogue, length: float) -> tuple[AxleDetector, ...]:
-    return tuple(AxleDetector(s.id, float(s.position(length))) for s in catalogue.bridge.axle_detectors.sensors)
+    return tuple(AxleDetector(s.id, float(s.position(length)), s.lane_sign) for s in catalogue.bridge.axle_detectors.sensors)
 
 
 def ground_truth_of_result(result: SimulationResult) -> list[dict[str, Any]]:
@@ -372,6 +374,7 @@ def stream_result(replay: Replay, catalogue: Catalogue, sinks: Sequence[StreamSi
     res, beam = replay.result, replay.beam
     stream = SensorStream(beam, catalogue, res.dt, seed, noise)
     detectors = detector_array(catalogue.bridge.axle_detectors, beam.length, noise, seed)
+    odometry = OdometryStream.of(catalogue, noise, seed)
     for rec in ground_truth_of_result(res):
         for s in sinks:
             s.vehicle(rec)
@@ -392,11 +395,11 @@ def stream_result(replay: Replay, catalogue: Catalogue, sinks: Sequence[StreamSi
         bridge, per_vehicle = stream.process(batch, {i: v.speed[sl] for i, v in enumerate(res.vehicles)},
                                              {i: v.x[sl] for i, v in enumerate(res.vehicles)})
         events = detectors.process(res.t[sl], {i: (v.name, v.wheel_x[sl]) for i, v in enumerate(res.vehicles)})
-        _deliver(sinks, bridge, {res.vehicles[i].name: g for i, g in per_vehicle.items()}, events)
+        _deliver(sinks, bridge, {res.vehicles[i].name: g for i, g in per_vehicle.items()}, events, odometry)
 
 
 def _deliver(sinks: Sequence[StreamSink], bridge: Iterable[Any], per_vehicle: Mapping[str, Iterable[Any]],
-             events: Iterable[AxleEvent]) -> None:
+             events: Iterable[AxleEvent], odometry: OdometryStream | None = None) -> None:
     for smp in bridge:
         if smp.group == "bridge_shape" or smp.t.size == 0:
             continue
@@ -404,6 +407,13 @@ def _deliver(sinks: Sequence[StreamSink], bridge: Iterable[Any], per_vehicle: Ma
             s.samples(smp.group, smp.channels, smp.t, smp.values)
     for name, groups in per_vehicle.items():
         for smp in groups:
+            if smp.group == "vehicle_state" and odometry is not None and smp.t.size:
+                t_o, v_o = odometry.push(name, smp.t, smp.values[:, 0], smp.values[:, 1])
+                if t_o.size:
+                    g = vehicle_group(name, VehicleGroup.ODOMETRY)
+                    for s in sinks:
+                        s.samples(g, ODOMETRY_CHANNELS, t_o, v_o)
+                continue
             if smp.group == "vehicle_state" or smp.t.size == 0:
                 continue
             g = vehicle_group(name, VehicleGroup(smp.group))
@@ -443,6 +453,7 @@ def stream_event(event: Any, sinks: Sequence[StreamSink], duration: float, steps
     """Run a :class:`~vbi_ros.live.event.LiveEvent` (started here) for ``duration`` s of sim
     time and feed its samples, axle events and vehicle records to ``sinks``."""
     names: dict[int, str] = {}
+    odometry = OdometryStream.of(event.sensors.catalogue, event.sensors.noise, event.sensors.seed)
 
     def feed(lb: Any) -> None:
         for rec in lb.joined:
@@ -450,7 +461,7 @@ def stream_event(event: Any, sinks: Sequence[StreamSink], duration: float, steps
             for s in sinks:
                 s.vehicle(rec.as_dict())
         _deliver(sinks, lb.bridge, {names[vid]: g for vid, g in lb.vehicles.items() if vid in names},
-                 lb.axle_events)
+                 lb.axle_events, odometry)
 
     feed(event.start())
     n_total = int(round(duration / event.dt))

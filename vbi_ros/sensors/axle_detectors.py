@@ -48,10 +48,13 @@ FALSE_SLOT = 1.0
 
 @dataclass(frozen=True)
 class AxleDetector:
-    """A detector ``id`` at ``x`` [m] from the left end of the bridge."""
+    """A detector ``id`` at ``x`` [m] from the left end of the bridge, in lane ``lane``: +1
+    senses only wheels travelling left to right, −1 only right to left (a detector in one
+    lane of the road), 0 both (a detector across the whole carriageway)."""
 
     id: str
     x: float
+    lane: int = 0
 
 
 def _field(data: Mapping[str, object], key: str, what: str) -> object:
@@ -160,12 +163,13 @@ class AxleEvent:
         return cls.from_dict(_json_object(text, "axle ground truth"))
 
 
-def crossing_times(t: FloatArray, wheel_x: FloatArray, x: float) -> list[tuple[int, float]]:
+def crossing_times(t: FloatArray, wheel_x: FloatArray, x: float, lane: int = 0) -> list[tuple[int, float]]:
     """(wheel index, time) of every crossing of position ``x`` by the wheels.
 
     ``t`` (n,) [s], ``wheel_x`` (n, n_wheels) [m]. A crossing between steps k and k+1 is a
     sign change of wheel_x − x from strictly negative to >= 0 (left to right) or from strictly
     positive to <= 0 (right to left); its time is interpolated linearly. Sorted by time.
+    ``lane`` +1 / −1 keeps only the left-to-right / right-to-left crossings.
     """
     tt = np.asarray(t, dtype=np.float64)
     wx = np.asarray(wheel_x, dtype=np.float64).reshape(tt.size, -1)
@@ -174,7 +178,8 @@ def crossing_times(t: FloatArray, wheel_x: FloatArray, x: float) -> list[tuple[i
         return out
     d = wx - x
     a, b = d[:-1], d[1:]
-    hit = ((a < 0) & (b >= 0)) | ((a > 0) & (b <= 0))
+    l2r, r2l = (a < 0) & (b >= 0), (a > 0) & (b <= 0)
+    hit = l2r if lane > 0 else r2l if lane < 0 else l2r | r2l
     ks, ws = np.nonzero(hit)
     for k, w in zip(ks.tolist(), ws.tolist()):
         frac = a[k, w] / (a[k, w] - b[k, w])
@@ -232,7 +237,7 @@ class AxleDetectorArray:
         self._last[vehicle_id] = (float(tt[-1]), wx[-1].copy())
         events: list[AxleEvent] = []
         for det in self.detectors:
-            for wheel, tc in crossing_times(tt, wx, det.x):
+            for wheel, tc in crossing_times(tt, wx, det.x, det.lane):
                 key = (vehicle_id, det.id, wheel)
                 count = self._count.get(key, 0)
                 self._count[key] = count + 1
@@ -307,7 +312,7 @@ def detector_array(group: object, length: float, noise: bool, seed: int) -> Axle
     jitter, misses and false detections only when ``noise``."""
     sensors = getattr(group, "sensors")
     return AxleDetectorArray(
-        tuple(AxleDetector(s.id, float(s.position(length))) for s in sensors),
+        tuple(AxleDetector(s.id, float(s.position(length)), s.lane_sign) for s in sensors),
         float(getattr(group, "timing_jitter")) if noise else 0.0, seed,
         float(getattr(group, "miss_probability", 0.0)) if noise else 0.0,
         float(getattr(group, "false_rate", 0.0)) if noise else 0.0,

@@ -78,6 +78,12 @@ class AxleDetectorPosition(_Strict):
     x: float | None = None
     x_fraction: Annotated[float, Field(ge=0, le=1)] | None = None
     x_from_right: float | None = None
+    lane: Literal["both", "left_to_right", "right_to_left"] = "both"
+    """The lane it is in: it senses only wheels travelling that way (``both``: the whole road)."""
+
+    @property
+    def lane_sign(self) -> int:
+        return {"both": 0, "left_to_right": 1, "right_to_left": -1}[self.lane]
 
     @model_validator(mode="after")
     def _one_position(self) -> AxleDetectorPosition:
@@ -119,9 +125,23 @@ class BridgeSensors(_Strict):
     axle_detectors: AxleDetectorGroup = AxleDetectorGroup()
 
 
+class OdometryTopic(Topic):
+    """The vehicle's own odometry/GNSS stream (:mod:`vbi_ros.sensors.odometry`): position of
+    the front axle along the road x [m] and speed [m/s] at ``rate`` Hz, with Gaussian white
+    noise ``position_noise`` [m] and ``speed_noise`` [m/s] (standard deviations, noise on)."""
+
+    type: str = "nav_msgs/msg/Odometry"
+    topic: str = "/vehicles/{name}/odometry"
+    unit: str = "m, m/s"
+    rate: PositiveRate = 10.0
+    position_noise: NonNeg = 0.5
+    speed_noise: NonNeg = 0.05
+
+
 class VehicleSensors(_Strict):
     imu: VehicleImu
     axle_accelerometers: NoisyTopic
+    odometry: OdometryTopic = OdometryTopic()
 
 
 class MarkerTopic(RatedTopic):
