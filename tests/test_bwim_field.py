@@ -150,3 +150,85 @@ def test_damaged_npz_gets_the_healthy_model_only(tmp_path: Path, capsys: pytest.
     ctx = json.loads(out.read_text())["context"]
     assert ctx["frequencies_hz"][0] == pytest.approx(f_h, rel=1e-9)
     assert ctx["flexural_rigidity"] == pytest.approx(3.5e10 * 1.3901)
+
+
+# ------------------------------------------------------------------ drive-by from the vehicle alone
+@pytest.fixture(scope="module")
+def car_run() -> tuple:
+    from vbi_ros.algorithms.runner import Replay
+    from vbi_ros.core.simulate import simulate
+    from vbi_ros.scenario import build_config, load_scenario
+
+    loaded = load_scenario(SCENARIOS / "driveby_light_vehicle.yaml")
+    config = build_config(loaded)
+    result = simulate(config)
+    return config, Replay(result, config.beam, tuple(v.model for v in config.vehicles), loaded.text)
+
+
+def _no_axle_detectors(cat: object) -> object:
+    br = cat.bridge  # type: ignore[attr-defined]
+    ad = br.axle_detectors.model_copy(update={"sensors": []})
+    return cat.model_copy(update={"bridge": br.model_copy(update={"axle_detectors": ad})})  # type: ignore[attr-defined]
+
+
+def test_driveby_needs_no_bridge_detectors_and_uses_noisy_odometry(car_run: tuple) -> None:
+    from vbi_ros.algorithms.driveby import DriveByFrequency
+    from vbi_ros.algorithms.runner import run_on_result
+    from vbi_ros.sensors.catalogue import load_catalogue
+
+    config, replay = car_run
+    cat = _no_axle_detectors(load_catalogue())
+    f1 = float(config.beam.frequencies_hz[0])
+    rep = run_on_result(DriveByFrequency(vehicle_frequency_hz=11.13), replay, cat, noise=False)
+    (res,) = rep.results
+    assert rep.events_delivered == 0 and res["timing"] == "odometry"
+    assert abs(res["f1_hz"] / f1 - 1) < 0.03
+    v = float(config.vehicles[0].motion.speeds[0])
+    assert res["speed"] == pytest.approx(v, rel=1e-6)  # noise-free odometry: exact
+    assert res["record_length_s"] == pytest.approx(25.0 / v, rel=1e-6)
+    # noisy odometry (0.5 m, 0.05 m/s): the window from a fit of ~130 samples stays within 1 %
+    noisy = run_on_result(DriveByFrequency(vehicle_frequency_hz=11.13), replay, cat, noise=True, seed=3)
+    (rn,) = noisy.results
+    assert rn["speed"] == pytest.approx(v, rel=0.01)
+    assert rn["record_length_s"] == pytest.approx(25.0 / v, rel=0.01)
+
+
+def test_driveby_estimate_at_band_edge_is_a_failure(car_run: tuple) -> None:
+    from vbi_ros.algorithms.driveby import DriveByFrequency
+    from vbi_ros.algorithms.runner import run_on_result
+    from vbi_ros.sensors.catalogue import load_catalogue
+
+    config, replay = car_run
+    f1 = float(config.beam.frequencies_hz[0])
+    # a band that excludes the true f1: the peak sits on the band's lower edge
+    rep = run_on_result(DriveByFrequency(vehicle_frequency_hz=11.13, band_hz=[1.3 * f1, 2.0 * f1]), replay,
+                        load_catalogue(), noise=False)
+    (res,) = rep.results
+    assert res["status"] == "band_edge" and res["f1_hz"] <= 1.3 * f1 + 0.02 * 0.7 * f1
+
+
+def test_requires_limits_what_is_streamed(car_run: tuple) -> None:
+    from vbi_ros.algorithms.runner import run_on_result
+    from vbi_ros.sensors.catalogue import load_catalogue
+
+    config, replay = car_run
+
+    class StrainOnly:
+        requires = ("strain_gauges",)
+
+        def configure(self, context: object) -> None:
+            self.groups: set[str] = set()
+
+        def on_samples(self, group: str, channels: tuple, t: object, values: object) -> None:
+            self.groups.add(group)
+
+        def on_axle_event(self, event: object) -> None:
+            self.groups.add("axle_detectors")
+
+        def finish(self) -> None: ...
+
+        def results(self) -> list:
+            return [{"kind": "groups", "groups": sorted(self.groups)}]
+
+    rep = run_on_result(StrainOnly(), replay, load_catalogue(), noise=False)
+    assert rep.results[0]["groups"] == ["strain_gauges"]

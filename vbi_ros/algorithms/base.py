@@ -164,7 +164,9 @@ class MonitoringAlgorithm(Protocol):
     """One monitoring algorithm (see the module docstring for the calling sequence).
 
     ``requires`` lists the :class:`Requirement` values (their strings) it cannot work without;
-    a bag that lacks one of them is rejected before the run.
+    a bag that lacks one of them is rejected before the run. Only the groups of ``requires``
+    and of an optional ``uses`` (what it reads when present) are streamed to it and decoded
+    from a bag; an algorithm declaring neither gets everything.
     """
 
     requires: ClassVar[tuple[str, ...]]

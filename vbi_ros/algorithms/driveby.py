@@ -104,6 +104,8 @@ class DriveByFrequency:
     """First bridge frequency from each crossing vehicle (see the module docstring)."""
 
     requires: ClassVar[tuple[str, ...]] = (Requirement.VEHICLE_ODOMETRY.value,)
+    uses: ClassVar[tuple[str, ...]] = (Requirement.VEHICLE_AXLES.value, Requirement.VEHICLE_IMU.value,
+                                       Requirement.AXLE_DETECTORS.value)
 
     def __init__(self, axle: int = 1, vehicle_frequency_hz: float | Mapping[str, float] | None = None,
                  body_frequency_hz: float | Mapping[str, float] | None = None,

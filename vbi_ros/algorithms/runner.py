@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from vbi_ros.algorithms.base import (
     AlgorithmContext,
     MonitoringAlgorithm,
+    Requirement,
     VehicleGroup,
     build_context,
     parse_vehicle_group,
@@ -102,6 +103,23 @@ def requirements_of(algo: object) -> tuple[str, ...]:
     return tuple(str(r.value if hasattr(r, "value") else r) for r in getattr(algo, "requires", ()))
 
 
+def streamed_of(algo: object) -> frozenset[str] | None:
+    """What the algorithm is streamed: its ``uses`` (optional) plus its ``requires``; None
+    (everything) when it declares neither."""
+    uses = tuple(str(r.value if hasattr(r, "value") else r) for r in getattr(algo, "uses", ()))
+    wanted = frozenset(uses + requirements_of(algo))
+    return wanted or None
+
+
+def requirement_of_group(group: str) -> str:
+    """The :class:`Requirement` value a sample group belongs to."""
+    parsed = parse_vehicle_group(group)
+    if parsed is None:
+        return group  # strain_gauges, accelerometers, displacements
+    return {VehicleGroup.IMU: Requirement.VEHICLE_IMU, VehicleGroup.AXLES: Requirement.VEHICLE_AXLES,
+            VehicleGroup.ODOMETRY: Requirement.VEHICLE_ODOMETRY}[parsed[1]].value
+
+
 # ------------------------------------------------------------------------------ harness
 @dataclass(frozen=True)
 class Failure:
@@ -153,6 +171,7 @@ class Harness:
         self._t = 0.0
         self.samples_delivered = 0
         self.events_delivered = 0
+        self.streamed = streamed_of(algorithm)
         self.configured = self._call("configure", lambda: algorithm.configure(context))
 
     # -- bookkeeping
@@ -178,6 +197,8 @@ class Harness:
     def samples(self, group: str, channels: tuple[str, ...], t: FloatArray, values: FloatArray) -> None:
         if not self.configured or t.size == 0:
             return
+        if self.streamed is not None and requirement_of_group(group) not in self.streamed:
+            return  # not among what the algorithm requires/uses
         self._t = float(t[-1])
         parsed = parse_vehicle_group(group)
         who = (parsed[0],) if parsed else self.vehicles_at(float(t[0]))
@@ -191,7 +212,7 @@ class Harness:
 
     def axle_detection(self, detection: AxleDetection) -> None:
         """An anonymous detection: passed to the algorithm."""
-        if not self.configured:
+        if not self.configured or (self.streamed is not None and Requirement.AXLE_DETECTORS.value not in self.streamed):
             return
         self.events_delivered += 1
         self._t = max(self._t, detection.t)
@@ -520,8 +541,10 @@ def healthy_model(run_scenario: str, run_source: str, scenario: str | Path | Non
 
 
 def stream_bag(path: str | Path, catalogue: Catalogue, sinks: Sequence[StreamSink],
-               requirements: Sequence[str] = ()) -> None:
-    """Decode the catalogue's topics of a bag and feed ``sinks`` in log-time order.
+               requirements: Sequence[str] = (), streamed: frozenset[str] | None = None) -> None:
+    """Decode the catalogue's topics of a bag and feed ``sinks`` in log-time order; with
+    ``streamed`` (Requirement values) only those topics are read and decoded (plus the ground
+    truth).
 
     Raises one :class:`VbiError` listing every requirement the bag has no topic for.
     """
@@ -538,7 +561,8 @@ def stream_bag(path: str | Path, catalogue: Catalogue, sinks: Sequence[StreamSin
         if missing:
             raise VbiError(f"{path}: the bag lacks topics the algorithm needs: {'; '.join(missing)} "
                            f"(it has {', '.join(sorted(topics)) or 'no topics'})")
-        routes = {name: r for name in topics if (r := decoder.route(name)) is not None}
+        routes = {name: r for name in topics if (r := decoder.route(name)) is not None
+                  and (streamed is None or _route_requirement(r) in streamed | {""})}
         classes = {name: import_message_type(topics[name].type) for name in routes}
         batcher = SampleBatcher()
 
@@ -573,6 +597,18 @@ def stream_bag(path: str | Path, catalogue: Catalogue, sinks: Sequence[StreamSin
         push(batcher.flush())
 
 
+def _route_requirement(route: Any) -> str:
+    """The Requirement value a bag topic route serves ("" for ground truth)."""
+    from vbi_ros.algorithms.decode import TopicKind
+
+    kind = route.kind
+    if kind in (TopicKind.BRIDGE_CHANNELS, TopicKind.BRIDGE_IMU):
+        return str(route.group)
+    return {TopicKind.AXLE_EVENTS: Requirement.AXLE_DETECTORS.value, TopicKind.VEHICLE_IMU: Requirement.VEHICLE_IMU.value,
+            TopicKind.VEHICLE_AXLES: Requirement.VEHICLE_AXLES.value,
+            TopicKind.VEHICLE_ODOMETRY: Requirement.VEHICLE_ODOMETRY.value}.get(kind, "")
+
+
 def run_on_bag(algorithm: MonitoringAlgorithm, path: str | Path, catalogue: Catalogue | None = None, *,
                scenario: str | Path | None = None, name: str = "") -> RunReport:
     """Run ``algorithm`` over a bag. The bridge model comes from ``scenario`` or the scenario
@@ -588,7 +624,7 @@ def run_on_bag(algorithm: MonitoringAlgorithm, path: str | Path, catalogue: Cata
             raise VbiError(f"{path}: the bag has no scenario attachment; give the scenario (--scenario)")
     beam = healthy_model(text, f"{path} (attached scenario)", scenario)
     harness = Harness(algorithm, context_for(cat, beam, "bag"), name)
-    stream_bag(path, cat, [harness], requirements_of(algorithm))
+    stream_bag(path, cat, [harness], requirements_of(algorithm), streamed_of(algorithm))
     report = harness.finish()
     return RunReport(**{**report.__dict__, "source": {"kind": "bag", "path": str(path)}})
 
