@@ -334,7 +334,9 @@ def test_escalation_sigterm_then_sigkill(ros_domain_id: int) -> None:
 def test_wall_time_limit(ros_domain_id: int) -> None:
     result, _, _, _ = _supervise(_graph(_fixture("listener")), timeout_s=1.0)
     assert result.status == int(ExitStatus.TIMEOUT) == 124 and result.reason is StopReason.TIMEOUT
-    assert result.exit_codes == {"listener": 0}
+    # SIGINT stops a running listener with 0; on a busy machine it may still be importing
+    # after 1 s, and a node stopped while it starts exits 128 + SIGINT.
+    assert result.exit_codes in ({"listener": 0}, {"listener": 128 + int(signal.SIGINT)})
 
 
 @pytest.mark.parametrize("passing", list(ParameterPassing))

@@ -89,7 +89,7 @@ from vbi_ros.launch.result import (
     signal_status,
 )
 from vbi_ros.nodes.environment import ensure_localhost_discovery
-from vbi_ros.nodes.ros_support import StopSignal, ros_session
+from vbi_ros.nodes.ros_support import StopSignal, prime_log_callers, ros_session
 
 class NodeFactory(Protocol):
     """``make_node(args=..., context=...) -> Node`` (always called with keywords)."""
@@ -152,6 +152,7 @@ def run_standalone(factory: NodeFactory, args: Sequence[str] | None = None) -> i
     argv = list(args) if args is not None else list(sys.argv)
     label = getattr(factory, "__module__", "node").rsplit(".", 1)[-1]
     with ros_session(argv), StopSignal() as stop:
+        prime_log_callers()
         try:
             node = factory(args=None, context=None)
         except VbiError as exc:

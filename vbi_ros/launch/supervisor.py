@@ -4,7 +4,8 @@ Each node runs as ``[sys.executable, "-m", MODULE, "--ros-args", "-r", "__node:=
 "--params-file", TMP/NAME.yaml, *ros_args]`` (or ``-p k:=v`` rules, see
 :class:`~vbi_ros.launch.params.ParameterPassing`); the params files live in a temporary folder
 removed at the end. The environment gets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and
-``PYTHONUNBUFFERED=1`` unless already set, then the graph's and the node's ``env``.
+``PYTHONUNBUFFERED=1`` and one BLAS thread (``OPENBLAS_NUM_THREADS`` etc.) unless already set,
+after the graph's and the node's ``env``.
 
 Output: every line a node writes to stdout/stderr is forwarded to the launcher's stdout/stderr
 with a ``[NAME] `` prefix (one reader thread per stream); the launcher's own lines start with
@@ -80,6 +81,10 @@ class SupervisorOptions:
     poll_s: float = 0.05
 
 
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+"""Thread-count variables of the BLAS libraries, set to 1 for node processes unless given."""
+
+
 def node_environment(graph: GraphSpec, node: NodeSpec,
                      base: Mapping[str, str] | None = None) -> dict[str, str]:
     """The environment of a node process: ``base`` (default ``os.environ``) + graph + node env."""
@@ -88,6 +93,10 @@ def node_environment(graph: GraphSpec, node: NodeSpec,
     env.update(node.env)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("PYTHONUNBUFFERED", "1")
+    # The nodes' dense systems are small: threaded BLAS only competes with the other node
+    # processes (an 80-DOF eigensolve took 0.1 s instead of 10 ms on a busy 2-core machine).
+    for name in BLAS_THREAD_VARIABLES:
+        env.setdefault(name, "1")
     return env
 
 

@@ -317,3 +317,21 @@ def import_message_type(type_name: str) -> type:
     if not isinstance(cls, type):
         raise BagError(f"message type = {type_name!r}: not a message class")
     return cls
+
+
+def prime_log_callers() -> None:
+    """Make rclpy's first log call cheap.
+
+    rclpy's logger finds its caller with ``inspect.getframeinfo``, whose first use maps every
+    loaded module to its source file by calling ``os.path`` functions on each (0.2-0.45 s at
+    a node's start with rclpy, numpy and pydantic loaded). Entering the modules already loaded
+    into that map by their ``__file__`` first turns the lookups into dictionary hits; the
+    result of the lookup is the same (a module is found by its file)."""
+    import inspect
+    import sys
+
+    for name, module in list(sys.modules.items()):
+        path = getattr(module, "__file__", None)
+        if isinstance(path, str) and path.endswith(".py"):
+            inspect.modulesbyfile.setdefault(path, name)
+            inspect.modulesbyfile.setdefault(os.path.normcase(os.path.abspath(path)), name)

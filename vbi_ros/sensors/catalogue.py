@@ -211,7 +211,8 @@ def load_catalogue(path: str | Path | None = None) -> Catalogue:
     """Read and validate a catalogue; one-line :class:`ScenarioError` otherwise."""
     p = Path(path) if path else default_catalogue_path()
     try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+        # libyaml's loader when present: the pure-Python one takes 0.1-0.2 s for this file
+        data = yaml.load(p.read_text(encoding="utf-8"), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except FileNotFoundError:
         raise ScenarioError(f"{p}: no such sensor catalogue") from None
     except yaml.YAMLError as exc:
