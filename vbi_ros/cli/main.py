@@ -17,8 +17,14 @@ import pkgutil
 import sys
 from collections.abc import Sequence
 
-from vbi_ros import __version__
-from vbi_ros.errors import VbiError
+# One BLAS thread unless the user says otherwise, before anything loads numpy: the engine's
+# dense systems are small (threads only add contention; on a busy 2-core machine an 80-DOF
+# eigensolve took ten times longer with two), and the launcher's nodes inherit it.
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
+
+from vbi_ros import __version__  # noqa: E402
+from vbi_ros.errors import VbiError  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
