@@ -702,10 +702,11 @@ def test_play_damaged_chunk_warns_with_count(layout: Layout, tmp_path: Path,
     flip(chunk_middle(1))(bag, layout)
     lost = sum(layout.chunk_messages[1].values())
     result = _play(bag, ros_domain_id)
-    assert result.returncode == 0, result.stderr
+    assert result.returncode == 1, result.stderr  # the rest was replayed, but it is not the bag
     assert "Traceback" not in result.stderr
     assert f"skipped its {lost} messages" in result.stderr, result.stderr
     assert f"published {1830 - lost} messages" in result.stderr, result.stderr
+    assert f"1 damaged chunk(s) skipped ({lost} messages not replayed)" in result.stderr, result.stderr
 
 
 def test_play_rejects_a_hostile_metadata_in_one_line(tmp_path: Path, ros_domain_id: int) -> None:

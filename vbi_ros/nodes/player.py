@@ -413,6 +413,12 @@ def main(args: Sequence[str] | None = None) -> int:
             executor.shutdown(timeout_sec=1.0)
             if player.failed:
                 status = 1
+            elif reader.damaged_chunks:
+                # The replay went on past the damage, but it is not the recording: not a success.
+                node.get_logger().error(  # type: ignore[no-untyped-call]
+                    f"{reader.damaged_chunks} damaged chunk(s) skipped ({reader.skipped_messages} messages "
+                    "not replayed); `vbi-ros bag recover` saves what can be saved")
+                status = 1
             elif stop.event.is_set() and not player.completed and not config.loop:
                 # Stopped before the end of the bag: a replay cut short is not a success.
                 node.get_logger().warn(  # type: ignore[no-untyped-call]
