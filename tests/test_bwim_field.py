@@ -232,3 +232,26 @@ def test_requires_limits_what_is_streamed(car_run: tuple) -> None:
 
     rep = run_on_result(StrainOnly(), replay, load_catalogue(), noise=False)
     assert rep.results[0]["groups"] == ["strain_gauges"]
+
+
+def test_run_algorithm_and_score_accept_a_sweep_dataset(tmp_path: Path) -> None:
+    from vbi_ros.cli.main import main
+
+    base = Path(__file__).resolve().parents[1] / "scenarios" / "sweeps" / "base_two_axle.yaml"
+    sweep = tmp_path / "sw.yaml"
+    sweep.write_text(f"name: three\nbase: {base}\nseed: 1\ngrid:\n  vehicles[0].motion.speed: [15.0, 20.0, 25.0]\n"
+                     "outputs:\n  noise: true\n", encoding="utf-8")
+    out = tmp_path / "ds"
+    assert main(["sweep", str(sweep), "-o", str(out)]) == 0
+    res, gt, sc = tmp_path / "r.json", tmp_path / "gt.json", tmp_path / "s.json"
+    assert main(["run-algorithm", "bwim", str(out), "-o", str(res), "--ground-truth", str(gt)]) == 0
+    doc = json.loads(res.read_text())
+    bw = sorted((r for r in doc["results"] if r["kind"] == "bwim"), key=lambda r: r["run"])
+    assert [r["run"] for r in bw] == [0, 1, 2]
+    truth = json.loads(gt.read_text())["vehicles"]
+    for r in bw:  # the speed each crossing's detections give is its own run's
+        v = next(t for t in truth if t["run"] == r["run"])
+        assert r["speed"] == pytest.approx(v["speed"], rel=0.005)
+    assert main(["score", str(res), str(gt), "-o", str(sc)]) == 0
+    counts = json.loads(sc.read_text())["bwim"]["counts"]
+    assert counts["matched"] == 3 and counts["missed"] == counts["spurious"] == 0

@@ -12,7 +12,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     """Add the ``run-algorithm`` sub-command."""
     p = subparsers.add_parser("run-algorithm", help="run a monitoring algorithm over a bag or a result file")
     p.add_argument("algorithm", help="bwim | driveby | module:Class | file.py:Class")
-    p.add_argument("source", help="bag folder / .mcap file, or a result .npz (sensor models applied offline)")
+    p.add_argument("source", help="bag folder / .mcap file, a result .npz (sensor models applied offline), or a "
+                   "vbi-ros sweep dataset folder (every crossing)")
     p.add_argument("-o", "--output", required=True, help="RESULTS.json to write")
     p.add_argument("--params", help="algorithm parameters: a YAML/JSON mapping file")
     p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
@@ -59,6 +60,17 @@ def run(args: argparse.Namespace) -> int:
     algo = runner.load_algorithm(args.algorithm, parse_params(args.params, args.param))
     cat = load_catalogue(args.sensors)
     src = Path(args.source)
+    from vbi_ros.algorithms.sweep_source import is_sweep, run_on_sweep
+
+    if is_sweep(src):  # every crossing of a vbi-ros sweep dataset
+        doc, sweep_truth = run_on_sweep(args.algorithm, parse_params(args.params, args.param), src, cat,
+                                        scenario=args.scenario, noise=not args.no_noise)
+        Path(args.output).write_text(json.dumps(doc, indent=1, sort_keys=True), encoding="utf-8")
+        if args.ground_truth:
+            Path(args.ground_truth).write_text(json.dumps(sweep_truth, indent=1), encoding="utf-8")
+        print(f"{args.algorithm}: {len(doc['results'])} results over {doc['source']['runs']} runs, "
+              f"{doc['failure_count']} failures -> {args.output}")
+        return 0
     if src.suffix == ".npz":
         replay = runner.replay_from_npz(src)
         model = runner.healthy_model(replay.scenario_yaml, str(src), args.scenario)
