@@ -2,7 +2,9 @@
 
 Truth: the bridge's actual first frequency, ``ground_truth["bridge"]["frequencies_hz"][0]`` (or
 ``f1_hz``), or an explicit ``true_f1``. Per pass: error [%] = (f1 − f1_true)/f1_true·100 and whether
-the truth lies within ±resolution (1/T) of the estimate.
+the truth lies within ±resolution (1/T) of the estimate. Only ``status: ok`` passes enter the
+summary; the others (``band_edge``: the estimate is at the edge of the search band;
+``no_data``, ``incomplete``, ``ambiguous``) are counted as failures.
 
 **Stiffness-loss detectability** (healthy vs damaged passes): Welch's t-test on the two sets of
 f1 estimates; detectable when the two-sided p-value < ``alpha`` (0.05) *and* the mean shift is
@@ -57,12 +59,19 @@ def score_driveby(results: Sequence[Mapping[str, Any]], ground_truth: Any = None
             if r.get("resolution_hz") is not None:
                 entry["within_resolution"] = abs(float(r["f1_hz"]) - truth) <= float(r["resolution_hz"])
         passes.append(entry)
-    errs = np.array([p["error_percent"] for p in passes if "error_percent" in p])
-    summary: dict[str, Any] = {"n": int(errs.size)}
+    # only status "ok" estimates are scored; the others (band_edge, no_data, incomplete,
+    # ambiguous) are failures, counted
+    errs = np.array([p["error_percent"] for p in passes if "error_percent" in p and p.get("status") == "ok"])
+    statuses: dict[str, int] = {}
+    for p in passes:
+        statuses[str(p.get("status"))] = statuses.get(str(p.get("status")), 0) + 1
+    summary: dict[str, Any] = {"n": int(errs.size), "passes": len(passes), "statuses": statuses,
+                               "failed": len(passes) - int(errs.size)}
     if errs.size:
         summary |= {"mean_error_percent": float(errs.mean()), "max_abs_error_percent": float(np.abs(errs).max()),
                     "rms_error_percent": float(np.sqrt(np.mean(errs**2))),
-                    "within_resolution": int(sum(bool(p.get("within_resolution")) for p in passes))}
+                    "within_resolution": int(sum(bool(p.get("within_resolution")) for p in passes
+                                                 if p.get("status") == "ok"))}
     return {"kind": "driveby", "true_f1_hz": truth, "summary": summary, "passes": passes}
 
 
