@@ -2,7 +2,8 @@
 
 BLAS is pinned to one thread: the systems here are small and threads only add noise.
 DDS discovery stays on loopback; ROS tests take their own ROS_DOMAIN_ID via the
-``ros_domain_id`` fixture.
+``ros_domain_id`` fixture, which also marks them ``ros`` (test tiers: ``pytest -m "not ros"``
+runs the in-process tests only; ``-m "not slow"`` leaves out the soak and long corpus runs).
 """
 
 from __future__ import annotations
@@ -32,3 +33,10 @@ def ros_domain_id(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     yield domain
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Tests that start DDS participants (they take ``ros_domain_id``) are marked ``ros``."""
+    for item in items:
+        if "ros_domain_id" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.ros)

@@ -11,6 +11,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import pytest
+
 from conftest import REPO_ROOT
 
 sys.path.insert(0, str(REPO_ROOT / "benchmarks"))
@@ -19,6 +21,7 @@ from bench_soak import run_soak  # noqa: E402
 MAX_GROWTH_MB = 15.0  # per node, from 60 s after the start to the end of a 3-minute run
 
 
+@pytest.mark.slow
 def test_three_minutes_of_random_traffic_lose_nothing(ros_domain_id: int, tmp_path: Path) -> None:
     soak = run_soak(3.0, 1.0, 5.0, tmp_path / "bag")
     assert soak.status == 0, soak.log_tail
