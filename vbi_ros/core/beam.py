@@ -252,7 +252,7 @@ class BeamModel:
 
     @cached_property
     def _stiffness_cho(self) -> FloatArray:
-        return np.linalg.cholesky(self.stiffness)  # lower L, K = L Lᵀ
+        return np.asarray(np.linalg.cholesky(self.stiffness), dtype=np.float64)  # lower L, K = L Lᵀ
 
     def static_solve(self, force_free: FloatArray) -> FloatArray:
         """Static displacement K⁻¹F for free-DOF loads (n_free,) or (n_free, n_cases)."""

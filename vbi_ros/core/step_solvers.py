@@ -311,7 +311,7 @@ def _upper_band_cholesky(a: FloatArray, p: int) -> FloatArray:
         import scipy.linalg
 
         return np.asarray(scipy.linalg.cholesky_banded(_upper_band(a, p), lower=False), dtype=np.float64)
-    upper = np.linalg.cholesky(a).T
+    upper = np.asarray(np.linalg.cholesky(a), dtype=np.float64).T
     return _upper_band(upper, p)
 
 
