@@ -680,6 +680,7 @@ class _Problem:
                 x=v.motion.position(t), speed=v.motion.speed(t), direction=int(v.motion.direction),
                 wheel_x=self.x[:, wh].copy(), wheel_profile=self.h[:, wh].copy(),
                 wheel_on_beam=self.on_beam[:, wh].copy(), contact_force=run.force[:, wh].copy(),
+                wheel_airborne=np.zeros(self.on_beam[:, wh].shape, dtype=bool),  # linear contact only
             ))
         return SimulationResult(
             t=t, dt=self.dt, beam_length=beam.length, beam_x=beam.node_x, beam_supports_x=beam.support_x,
