@@ -65,19 +65,19 @@ vehicles:
       - body: 0                            # front axle, single tyre contact
         position: -3.207                   # m rearward from the body CoG (i.e. 3.207 m ahead)
         suspension_stiffness: 2.4e+6        # N/m
-        suspension_damping: 1.0e+4          # N s/m
+        suspension_damping: 3.5e+4          # N s/m (catalogue damping, issue 15)
         mass: 700                          # kg, unsprung
         tyres:
-          - {stiffness: 1.75e+6, damping: 0, offset: 0}   # N/m, N s/m, m
+          - {stiffness: 1.75e+6, damping: 5.0e+3, offset: 0}   # N/m, N s/m, m
       - body: 0                            # rear tandem group (walking beam) on one suspension
         position: 1.393                    # m rearward from the body CoG (group centre)
         suspension_stiffness: 2.0e+6        # N/m
-        suspension_damping: 2.0e+4          # N s/m
+        suspension_damping: 5.0e+4          # N s/m
         mass: 2000                         # kg, both rear axles
         pitch_inertia: 900                 # kg m^2, group pitch (~2 x 1000 kg x 0.675^2)
         tyres:
-          - {stiffness: 3.5e+6, damping: 0, offset: -0.675}  # 2nd axle: N/m, N s/m, m from centre
-          - {stiffness: 3.5e+6, damping: 0, offset: 0.675}   # 3rd axle
+          - {stiffness: 3.5e+6, damping: 1.0e+4, offset: -0.675}  # 2nd axle: N/m, N s/m, m from centre
+          - {stiffness: 3.5e+6, damping: 1.0e+4, offset: 0.675}   # 3rd axle
     motion: {direction: right_to_left, start_x: 90.0, speed: 18.0}
 solver:
   dt: 0.001                       # s
