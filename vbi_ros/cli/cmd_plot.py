@@ -59,7 +59,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
             "<name>_veh<i>.png."
         ),
     )
-    parser.add_argument("result", metavar="RESULT", type=Path, help="result .npz file")
+    parser.add_argument("result", metavar="RESULT", type=Path,
+                        help="result .npz file, or a campaign folder (vbi-ros campaign -o DIR)")
     parser.add_argument(
         "-o",
         "--output-dir",
@@ -108,6 +109,10 @@ def run(args: argparse.Namespace) -> int:
     from vbi_ros.plots import figures
 
     result: Path = args.result
+    if result.is_dir():  # a campaign folder (vbi-ros campaign): the SHM pipeline's figures
+        from vbi_ros.campaign.cli_hooks import plot_folder
+
+        return plot_folder(result, args.output_dir)
     res = load_result(result)  # validate before creating anything
 
     names: list[str] | None = None

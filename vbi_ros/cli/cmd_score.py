@@ -10,7 +10,8 @@ import json
 def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """Add the ``score`` sub-command."""
     p = subparsers.add_parser("score", help="score algorithm results against ground truth")
-    p.add_argument("results", help="RESULTS.json of vbi-ros run-algorithm (or a list of results)")
+    p.add_argument("results", help="RESULTS.json of vbi-ros run-algorithm (or a list of results), or a "
+                   "campaign folder of vbi-ros campaign (the reference SHM pipeline's scores)")
     p.add_argument("ground_truth", nargs="?", default=None,
                    help="GROUND_TRUTH.json: vehicle records and/or bridge frequencies (default: the "
                    "'ground_truth' that `vbi-ros launch --algorithm-output` writes into RESULTS.json)")
@@ -30,6 +31,12 @@ def run(args: argparse.Namespace) -> int:
     from vbi_ros.errors import VbiError
     from vbi_ros.scoring.score import load_json, score, summary_lines
 
+    from pathlib import Path
+
+    if Path(args.results).is_dir():  # a campaign folder (vbi-ros campaign): the SHM pipeline
+        from vbi_ros.campaign.cli_hooks import score_folder
+
+        return score_folder(Path(args.results), args.output)
     from vbi_ros.scoring.cost323 import Conditions
 
     conditions = Conditions.parse(args.test_conditions, args.environment)

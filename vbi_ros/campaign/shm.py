@@ -1,0 +1,276 @@
+"""The reference SHM pipeline on a campaign folder, and its scores against the ground truth.
+
+1. **Identification**: SSI-COV (:mod:`.oma`) on each segment's accelerations gives f1..f_m
+   (``shm.modes``); the covariances are pooled over the quiet blocks of ``shm.quiet_block`` s
+   (block RMS ≤ ``shm.quiet_ratio`` × the median: passing vehicles dropped); tracked against
+   the design model (the bridge at the reference temperature,
+   undamaged: frequencies and mode shapes at the sensors), the only model the pipeline knows.
+2. **Temperature compensation**: on the training period (segments with mid-time before
+   ``shm.training_days``, every mode found), each frequency is regressed on the *measured*
+   temperature, f_k ≈ b0 + b1·T + b2·min(T − T_knee, 0) (the knee term only if the training data
+   have at least 5 segments below ``shm.freezing_knee``; a plain linear fit otherwise): the
+   static regression models of Peeters & De Roeck (2001) and H. Sohn, "Effects of environmental
+   and operational variability on structural health monitoring", Phil. Trans. R. Soc. A 365
+   (2007) 539–560. Residuals e_k = (f_k − f̂_k)/f̂_k.
+3. **Novelty**: Hotelling's T² of the residual vector against the training residuals' mean
+   and covariance, T² = (e − ē)ᵀ S⁻¹ (e − ē) (K. Worden, G. Manson, N.R.J. Fieller, "Damage
+   detection using outlier analysis", J. Sound Vib. 229 (2000) 647–667). Control limit for a
+   new observation (phase II, n training segments, p modes):
+   UCL = p(n + 1)(n − 1)/(n(n − p)) · F_{1−α}(p, n − p). An **alarm** is raised at a segment
+   when T² > UCL at ``shm.consecutive`` evaluated segments in a row ending there.
+
+Scores (:func:`score_campaign`): tracking error of each mode against the true FE frequencies
+of the segment (bias, RMS and max of the relative error, share of segments where it was found);
+before the damage onset (after training): the share of segments above the UCL and the alarms
+(false alarms); after the onset: the first alarm, the detection delay [h] and the damage level
+then; and the smallest detectable damage: the smallest level δ of the campaign's first damage
+zone whose frequency shifts (design model, FE) put the mean residual on the control limit,
+T²(s(δ)) = UCL.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.stats
+from numpy.typing import NDArray
+
+from vbi_ros.campaign.damage import DamageGrowth, GrowthLaw, damage_factors
+from vbi_ros.campaign.oma import ssi_cov, track_modes
+from vbi_ros.campaign.run import MANIFEST
+from vbi_ros.campaign.segment import campaign_config, nominal_beam, read_segment
+from vbi_ros.campaign.spec import Campaign, CampaignError, parse_campaign
+from vbi_ros.core.beam import build_beam
+from vbi_ros.io.atomic import write_json_atomic
+
+FloatArray = NDArray[np.float64]
+IDENTIFIED = "identified.json"
+SCORES = "scores.json"
+
+
+def load_folder(folder: Path) -> Campaign:
+    """The campaign of a campaign folder (from its manifest)."""
+    manifest = folder / MANIFEST
+    if not manifest.is_file():
+        raise CampaignError(f"{folder}: not a campaign folder (no {MANIFEST}; make one with vbi-ros campaign)")
+    doc = json.loads(manifest.read_text(encoding="utf-8"))
+    return parse_campaign(doc["text"], Path(doc["base_dir"]), doc["source"])
+
+
+def segment_files(camp: Campaign, folder: Path) -> list[Path]:
+    suffix = "." + camp.model.output.formats[0]
+    return sorted((folder / "segments").glob("seg_*" + suffix))
+
+
+def _shm_key(camp: Campaign) -> str:
+    return hashlib.sha256((camp.fingerprint() + camp.model.shm.model_dump_json()).encode()).hexdigest()[:16]
+
+
+def identify_folder(camp: Campaign, folder: Path) -> list[dict[str, Any]]:
+    """Identification rows of every segment (cached in ``DIR/shm/identified.json``)."""
+    out_dir = folder / "shm"
+    out_dir.mkdir(exist_ok=True)
+    cache_path = out_dir / IDENTIFIED
+    key = _shm_key(camp)
+    cache: dict[str, Any] = {}
+    if cache_path.is_file():
+        doc = json.loads(cache_path.read_text(encoding="utf-8"))
+        if doc.get("key") == key:
+            cache = doc["rows"]
+    beam = nominal_beam(camp)
+    m = camp.model.shm
+    ref_f = beam.frequencies_hz[:m.modes]
+    rows: list[dict[str, Any]] = []
+    changed = False
+    for path in segment_files(camp, folder):
+        name = path.stem
+        if name in cache:
+            rows.append(cache[name])
+            continue
+        seg = read_segment(path)
+        nodes = np.array([int(np.argmin(np.abs(beam.node_x - x))) for x in seg.acc_x])
+        ref_shapes = beam.modes_full[2 * nodes][:, :m.modes]
+        diagram = ssi_cov(seg.acc, seg.fs, m.block_rows, m.max_order,
+                          quiet_ratio=m.quiet_ratio, quiet_block_s=m.quiet_block)
+        est = track_modes(diagram, ref_f, ref_shapes, band=m.search_band)
+        t = seg.truth
+        row = {
+            "index": seg.index, "start": t["start"], "mid_day": t["mid_day"],
+            "temperature_measured": seg.temperature, "temperature": t["temperature"],
+            "frequencies_hz": [e.frequency for e in est], "damping": [e.damping for e in est],
+            "mac": [e.mac for e in est], "count": [e.count for e in est],
+            "true_frequencies_hz": t["true_frequencies_hz"][:m.modes],
+            "damage_levels": t["damage_levels"], "e_factor": t["e_factor"], "vehicles": t["vehicles"],
+        }
+        cache[name] = row
+        rows.append(row)
+        changed = True
+    if changed:
+        write_json_atomic(cache_path, {"key": key, "rows": cache})
+    rows.sort(key=lambda r: int(r["index"]))
+    return rows
+
+
+def _design(t: FloatArray, knee: float | None) -> FloatArray:
+    cols = [np.ones_like(t), t]
+    if knee is not None:
+        cols.append(np.minimum(t - knee, 0.0))
+    return np.stack(cols, axis=1)
+
+
+def novelty(camp: Campaign, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Compensation and Hotelling T² of every row (module docstring)."""
+    m = camp.model.shm
+    f = np.array([r["frequencies_hz"] for r in rows], dtype=float).reshape(len(rows), m.modes)
+    temp = np.array([r["temperature_measured"] for r in rows], dtype=float)
+    day = np.array([r["mid_day"] for r in rows], dtype=float)
+    ok = np.all(np.isfinite(f), axis=1)
+    train = ok & (day < m.training_days)
+    n = int(train.sum())
+    p = m.modes
+    if n < p + 5:
+        raise CampaignError(f"shm.training_days = {m.training_days:g}: only {n} training segments with "
+                            f"every mode identified; need at least {p + 5}")
+    knee = m.freezing_knee if (m.freezing_knee is not None and int((temp[train] < m.freezing_knee).sum()) >= 5) else None
+    x_all = _design(temp, knee)
+    coef = np.linalg.lstsq(x_all[train], f[train], rcond=None)[0]
+    pred = x_all @ coef
+    resid = (f - pred) / pred
+    mean = resid[train].mean(axis=0)
+    cov = np.cov(resid[train], rowvar=False).reshape(p, p)
+    inv = np.linalg.inv(cov)
+    d = resid - mean
+    t2 = np.where(ok, np.einsum("ij,jk,ik->i", np.nan_to_num(d), inv, np.nan_to_num(d)), np.nan)
+    ucl = p * (n + 1) * (n - 1) / (n * (n - p)) * float(scipy.stats.f.ppf(1 - m.alpha, p, n - p))
+    above = np.where(ok, t2 > ucl, False)
+    alarm = np.zeros(len(rows), dtype=bool)
+    run = 0
+    for i in range(len(rows)):
+        if not ok[i]:
+            continue  # a missing estimate neither breaks nor extends a run
+        run = run + 1 if above[i] else 0
+        alarm[i] = run >= m.consecutive
+    return {"t2": t2, "ucl": ucl, "above": above, "alarm": alarm, "train": train, "ok": ok,
+            "coef": coef, "knee": knee, "resid": resid, "cov": cov, "mean": mean, "n_train": n,
+            "pred": pred}
+
+
+def smallest_detectable(camp: Campaign, nov: dict[str, Any]) -> dict[str, Any]:
+    """Smallest level of the first damage zone (or a global loss) with T²(s(δ)) ≥ UCL."""
+    base = nominal_beam(camp)
+    p = camp.model.shm.modes
+    f0 = base.frequencies_hz[:p]
+    template = camp.damage[0] if camp.damage else DamageGrowth(0.0, 0.0, x=None)
+    inv = np.linalg.inv(nov["cov"])
+    for level in np.arange(0.005, 0.9001, 0.005):
+        entry = replace(template, fraction=float(level), onset_day=0.0, law=GrowthLaw.STEP)
+        dmg = damage_factors((entry,), 1.0, base.node_x)
+        own = np.asarray(base.spec.element_ei_factors or np.ones(base.n_elements))
+        beam = build_beam(replace(base.spec, element_ei_factors=tuple(float(x) for x in own * dmg)))
+        s = beam.frequencies_hz[:p] / f0 - 1.0
+        if float(s @ inv @ s) >= nov["ucl"]:
+            return {"level": float(level), "relative_shifts": [float(v) for v in s],
+                    "zone": {"x": template.x, "length": template.length}}
+    return {"level": None, "relative_shifts": None, "zone": {"x": template.x, "length": template.length}}
+
+
+def score_campaign(camp: Campaign, folder: Path, write: bool = True) -> dict[str, Any]:
+    """Every score of the module docstring; written to ``DIR/shm/scores.json``."""
+    rows = identify_folder(camp, folder)
+    if not rows:
+        raise CampaignError(f"{folder}: no segments (run vbi-ros campaign first)")
+    nov = novelty(camp, rows)
+    m = camp.model.shm
+    p = m.modes
+    f = np.array([r["frequencies_hz"] for r in rows], dtype=float)
+    ft = np.array([r["true_frequencies_hz"] for r in rows], dtype=float)
+    rel = (f - ft) / ft
+    tracking = []
+    for k in range(p):
+        e = rel[:, k][np.isfinite(rel[:, k])]
+        tracking.append({
+            "mode": k + 1, "found": float(e.size / len(rows)),
+            "bias_pct": float(100 * e.mean()) if e.size else None,
+            "rms_pct": float(100 * np.sqrt(np.mean(e * e))) if e.size else None,
+            "max_abs_pct": float(100 * np.abs(e).max()) if e.size else None,
+            "mean_abs_hz": float(np.nanmean(np.abs(f[:, k] - ft[:, k]))) if e.size else None,
+        })
+    day = np.array([r["mid_day"] for r in rows])
+    onset = camp.onset_day
+    healthy_test = (~nov["train"]) & nov["ok"] & ((day < onset) if onset is not None else True)
+    n_h = int(healthy_test.sum())
+    false_alarms = [int(rows[i]["index"]) for i in np.flatnonzero(healthy_test & nov["alarm"])]
+    detection: dict[str, Any] = {"onset_day": onset}
+    if onset is not None:
+        after = np.flatnonzero((day >= onset) & nov["alarm"])
+        if after.size:
+            i = int(after[0])
+            detection.update({
+                "detected": True, "segment": int(rows[i]["index"]), "start": rows[i]["start"],
+                "delay_hours": float((day[i] - onset) * 24.0),
+                "damage_level_at_detection": [float(x) for x in rows[i]["damage_levels"]],
+            })
+        else:
+            detection["detected"] = False
+        damaged = (day >= onset) & nov["ok"]
+        detection["share_above_ucl_after_onset"] = float(nov["above"][damaged].mean()) if damaged.any() else None
+    scores = {
+        "campaign": camp.name,
+        "segments": len(rows),
+        "training": {"days": m.training_days, "segments": nov["n_train"], "knee": nov["knee"],
+                     "regression": [[float(c) for c in col] for col in nov["coef"].T]},
+        "tracking": tracking,
+        "control": {"ucl": float(nov["ucl"]), "alpha": m.alpha, "consecutive": m.consecutive},
+        "false_alarms": {
+            "healthy_test_segments": n_h,
+            "share_above_ucl": float(nov["above"][healthy_test].mean()) if n_h else None,
+            "alarm_segments": false_alarms,
+            "false_alarm_rate": float(len(false_alarms) / n_h) if n_h else None,
+        },
+        "detection": detection,
+        "smallest_detectable_damage": smallest_detectable(camp, nov),
+    }
+    if write:
+        write_json_atomic(folder / "shm" / SCORES, scores)
+        write_json_atomic(folder / "shm" / "novelty.json", {
+            "index": [int(r["index"]) for r in rows], "mid_day": day.tolist(),
+            "t2": [None if not math.isfinite(x) else float(x) for x in nov["t2"]],
+            "alarm": nov["alarm"].tolist(), "train": nov["train"].tolist(), "ucl": float(nov["ucl"])})
+    return scores
+
+
+def summary_lines(s: dict[str, Any]) -> list[str]:
+    """Human-readable lines of :func:`score_campaign`'s result."""
+    lines = [f"{s['campaign']}: {s['segments']} segments, training {s['training']['segments']} "
+             f"(first {s['training']['days']:g} days), UCL {s['control']['ucl']:.2f} "
+             f"(alpha {s['control']['alpha']:g}, {s['control']['consecutive']} in a row)"]
+    for t in s["tracking"]:
+        if t["bias_pct"] is None:
+            lines.append(f"  f{t['mode']}: never identified")
+        else:
+            lines.append(f"  f{t['mode']}: found {100 * t['found']:.0f} %, error vs true FE frequency: bias "
+                         f"{t['bias_pct']:+.3f} %, RMS {t['rms_pct']:.3f} %, max {t['max_abs_pct']:.3f} %")
+    fa = s["false_alarms"]
+    if fa["healthy_test_segments"]:
+        lines.append(f"  healthy test period: {fa['healthy_test_segments']} segments, "
+                     f"{100 * fa['share_above_ucl']:.1f} % above UCL, {len(fa['alarm_segments'])} alarms "
+                     f"(false-alarm rate {100 * fa['false_alarm_rate']:.1f} %)")
+    d = s["detection"]
+    if d.get("onset_day") is not None:
+        if d.get("detected"):
+            lines.append(f"  damage onset day {d['onset_day']:g}: detected at segment {d['segment']} "
+                         f"({d['start']}), delay {d['delay_hours']:.1f} h, damage level "
+                         f"{d['damage_level_at_detection']}")
+        else:
+            lines.append(f"  damage onset day {d['onset_day']:g}: not detected")
+    sd = s["smallest_detectable_damage"]
+    if sd["level"] is not None:
+        lines.append(f"  smallest detectable damage (mean residual on the UCL): {100 * sd['level']:.1f} % "
+                     f"stiffness loss in the zone {sd['zone']}")
+    return lines
