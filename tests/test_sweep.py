@@ -256,7 +256,8 @@ def test_failed_runs_are_reported_and_retried(tmp_path: Path) -> None:
 
 # ---------------------------------------------------------------------------- engine path
 def test_offline_sensor_path_equals_live_event() -> None:
-    """The sweep's whole-record sensor models give LiveEvent's samples (noise included)."""
+    """The sweep (SensorStream fed the whole record) gives LiveEvent's samples bit for bit
+    (noise included; every group in tests/test_sensor_pipeline.py)."""
     sweep = small()
     data = simulate_run(sweep, 1)
     run = resolve_run(sweep, 1)
@@ -278,7 +279,7 @@ def test_offline_sensor_path_equals_live_event() -> None:
         n = mine.t.size
         assert t.size >= n
         assert np.array_equal(mine.t, t[:n])
-        np.testing.assert_allclose(mine.values, v[:n, cols], rtol=1e-12, atol=1e-12)
+        assert np.array_equal(mine.values, v[:n, cols])
 
 
 def test_structure_cache_gives_the_same_run() -> None:

@@ -4,6 +4,11 @@ Discrete forms (Kalibr/RotorS convention) for a sample period Δt = 1/rate:
 white-noise standard deviation σ_w = noise_density/√Δt, bias b_{k+1} = b_k + σ_b·√Δt·n_k with
 σ_b = ``bias_random_walk`` (both per channel, n_k standard normal), then the reading is rounded
 to a multiple of ``resolution`` (0 = no quantisation). The same seed gives the same noise.
+
+The readings do not depend on how the samples are batched (one call for a whole record or one
+per publication give the same bits): the white noise and the bias steps come from two
+generators of their own (white: ``default_rng(seed)``, walk: the first child of
+``SeedSequence(seed)``), and the walk is accumulated sample after sample from its last value.
 """
 
 from __future__ import annotations
@@ -50,6 +55,8 @@ class NoiseModel:
         self.spec = spec
         self.dt = 1.0 / rate
         self._rng = np.random.default_rng(spec.seed)
+        self._walk_rng = (np.random.default_rng(np.random.SeedSequence(spec.seed).spawn(1)[0])
+                          if spec.bias_random_walk > 0 else None)
         self._bias = np.full(n_channels, spec.bias, dtype=np.float64)
 
     def apply(self, values: FloatArray) -> FloatArray:
@@ -59,12 +66,16 @@ class NoiseModel:
             return values
         out = np.array(values, dtype=np.float64, copy=True)
         m = out.shape[0]
-        if spec.bias_random_walk > 0:
-            steps = self._rng.standard_normal(out.shape) * spec.bias_random_walk * math.sqrt(self.dt)
-            walk = self._bias[None, :] + np.cumsum(steps, axis=0)
-            out += walk
-            if m:
-                self._bias = walk[-1]
+        if self._walk_rng is not None:
+            # b_k = b_{k-1} + step_k, summed in sample order from the last bias (a cumulative
+            # sum over [b_last, steps...]), so the walk is the same whatever the batching.
+            steps = np.empty((m + 1, out.shape[1]))
+            steps[0] = self._bias
+            steps[1:] = self._walk_rng.standard_normal(out.shape)
+            steps[1:] *= spec.bias_random_walk * math.sqrt(self.dt)
+            walk = np.cumsum(steps, axis=0)
+            out += walk[1:]
+            self._bias = walk[-1].copy()
         else:
             out += self._bias[None, :]
         if spec.noise_density > 0:

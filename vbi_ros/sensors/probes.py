@@ -11,11 +11,16 @@ Hermite interpolation of the nodal rotations gives exactly.
 
 Accelerometers follow REP-145: the z axis points up and the reading includes gravity, so a
 sensor at rest reads +g.
+
+Every reading is a fixed sequence of elementwise products and sums over the DOFs it weighs
+(no BLAS or einsum, whose summation order can change with the number of instants), so an
+instant's reading does not depend on the batch it comes in: a whole record and one batch
+per publication give the same bits.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,7 +39,26 @@ class _Rows:
     weights: FloatArray  # (p, 4)
 
     def apply(self, u_full: FloatArray) -> FloatArray:
-        return np.einsum("npj,pj->np", u_full[:, self.dofs], self.weights)  # type: ignore[no-any-return]
+        """Σ_j weights[p, j]·u_full[:, dofs[p, j]], summed in j order: (n, n_dof) -> (n, p)."""
+        out = u_full[:, self.dofs[:, 0]] * self.weights[:, 0]
+        for j in range(1, self.dofs.shape[1]):
+            out += u_full[:, self.dofs[:, j]] * self.weights[:, j]
+        return out
+
+    def on_free(self, full_to_free: IntArray, n_free: int) -> _Rows:
+        """The same rows over free-DOF arrays (n, n_free): ``full_to_free`` (n_dof,) maps a full
+        DOF to its free index (``n_free`` for a fixed one, which then weighs nothing)."""
+        idx = full_to_free[self.dofs]
+        fixed = idx >= n_free
+        return _Rows(np.where(fixed, 0, idx).astype(np.intp), np.where(fixed, 0.0, self.weights))
+
+
+def _combine(q: FloatArray, row: FloatArray) -> FloatArray:
+    """q @ row (n, n_dof) -> (n,) as a sum over the nonzero entries of ``row`` in DOF order."""
+    out = np.zeros(q.shape[0])
+    for j in np.flatnonzero(row):
+        out += q[:, j] * row[j]
+    return out
 
 
 def _rows(beam: BeamModel, x: FloatArray, kind: str) -> _Rows:
@@ -68,6 +92,17 @@ class BridgeProbe:
         right = np.clip(xs + lg / 2, 0.0, beam.length)
         return cls(_rows(beam, xs, "value"), _rows(beam, left, "slope"), _rows(beam, right, "slope"),
                    _rows(beam, xs, "curvature"), right - left, c)
+
+    def on_free_dofs(self, beam: BeamModel) -> BridgeProbe:
+        """This probe reading free-DOF arrays (n, n_free), as the engine's batches hold them,
+        instead of full ones (n, n_dof): no expansion to the full DOF vector per batch. The
+        readings are those of the full-DOF probe (a fixed DOF contributes a zero either way)."""
+        n_free = int(beam.free_dofs.size)
+        f2f = beam.full_to_free
+        return replace(self, displacement_rows=self.displacement_rows.on_free(f2f, n_free),
+                       strain_left=self.strain_left.on_free(f2f, n_free),
+                       strain_right=self.strain_right.on_free(f2f, n_free),
+                       strain_point=self.strain_point.on_free(f2f, n_free))
 
     def displacement(self, u_full: FloatArray) -> FloatArray:
         """Vertical displacement (n, p) [m] from full-DOF displacements (n, n_dof)."""
@@ -116,12 +151,15 @@ class VehicleProbe:
 
     def body_acceleration(self, qdd: FloatArray) -> FloatArray:
         """IMU z reading (n,) [m/s²], gravity included."""
-        return qdd @ self.heave_row + GRAVITY
+        return _combine(qdd, self.heave_row) + GRAVITY
 
     def pitch_rate(self, qd: FloatArray) -> FloatArray:
         """Angular rate about y (n,) [rad/s]."""
-        return qd @ self.pitch_row
+        return _combine(qd, self.pitch_row)
 
     def axle_accelerations(self, qdd: FloatArray) -> FloatArray:
         """Axle accelerometer readings (n, n_axles) [m/s²], gravity included."""
-        return qdd @ self.axle_rows.T + GRAVITY
+        out = np.empty((qdd.shape[0], self.axle_rows.shape[0]))
+        for k, row in enumerate(self.axle_rows):
+            out[:, k] = _combine(qdd, row)
+        return out + GRAVITY

@@ -8,13 +8,15 @@ frequency, ~50 dB). Its constant group delay D = (taps − 1)/2·dt is compensat
 stamps, so a sample stamped t really describes the signal at t (no phase lag between channels
 of different rates); the price is latency: samples up to t are available once the solver has
 reached t + D. At or above the solver rate there is no filter and samples on solver instants
-are exact.
+are exact (a sample within 1e-6 of a sample period of a solver instant takes its value).
 
-Output is identical whatever the batching of the input.
+Output is identical, bit for bit, whatever the batching of the input: one whole record (the
+sweep) or one batch per publication (the live node) give the same samples.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -28,15 +30,20 @@ PASS_FRACTION = 0.4
 """Upper pass-band edge as a fraction of the sensor rate (the stop band starts at 0.5)."""
 
 
+@functools.lru_cache(maxsize=64)
 def antialias_taps(rate: float, dt: float) -> FloatArray | None:
-    """FIR taps for resampling from 1/dt to ``rate`` Hz, or None when no filter is needed."""
+    """FIR taps (numtaps,) for resampling from 1/dt to ``rate`` Hz, or None when no filter is
+    needed. Cached per (rate, dt) (a sweep builds the same resamplers for every run): the
+    array is read-only."""
     fs = 1.0 / dt
     if rate >= fs * (1 - 1e-9):
         return None
     transition = (0.5 - PASS_FRACTION) * rate
     numtaps = int(math.ceil(3.3 * fs / transition)) | 1
     cutoff = 0.5 * (PASS_FRACTION + 0.5) * rate  # centre of the transition band
-    return lowpass_taps(numtaps, cutoff, fs)
+    taps = lowpass_taps(numtaps, cutoff, fs)
+    taps.flags.writeable = False
+    return taps
 
 
 def lowpass_taps(numtaps: int, cutoff: float, fs: float) -> FloatArray:
@@ -103,21 +110,31 @@ class StreamResampler:
             v = np.concatenate((self._last_v, v))  # type: ignore[arg-type]
         last = math.floor(t[-1] * self.rate + 1e-6)
         first = max(self._next, math.ceil((t[0] - 1e-9) * self.rate - 1e-6))
-        ts = np.arange(first, last + 1) / self.rate
-        ts = ts[ts >= t[0] - 1e-9]
+        index = np.arange(first, last + 1, dtype=np.float64)  # sample numbers s
+        ts = index / self.rate
+        keep = ts >= t[0] - 1e-9
+        ts, index = ts[keep], index[keep]
         if t.size == 1:
             out = np.repeat(v[:1], ts.size, axis=0)
         else:
-            # Linear interpolation of every channel at once (t is increasing).
-            right = np.searchsorted(t, ts, side="left")
-            np.minimum(np.maximum(right, 1, out=right), t.size - 1, out=right)
-            left = right - 1
+            # Sample s goes with the first solver instant k whose s_k + 1e-6 >= s (s_k = t_k·rate,
+            # the emission rule above: instant k is the one whose arrival releases sample s).
+            # Within 1e-6 of a sample period of it, s takes its value: the batch may end at k,
+            # so the value must not depend on k + 1. Otherwise s lies strictly between k - 1
+            # and k, both in this batch (the previous batch's last instant is prepended), and
+            # every channel is interpolated linearly at once.
+            right = np.searchsorted(t * self.rate + 1e-6, index, side="left")
+            np.minimum(right, t.size - 1, out=right)
+            left = np.maximum(right - 1, 0)
             tl = t[left]
             span = t[right] - tl
             w = (ts - tl) / np.where(span > 0, span, 1.0)
             np.minimum(np.maximum(w, 0.0, out=w), 1.0, out=w)
             vl = v[left]
             out = vl + (v[right] - vl) * w[:, None]
+            on = (t[right] * self.rate - 1e-6 <= index) | (right == 0)
+            if on.any():
+                out[on] = v[right[on]]
         self._next = max(self._next, last + 1)
         self._last_t = float(t[-1])
         self._last_v = v[-1:].copy()

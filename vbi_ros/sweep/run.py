@@ -1,14 +1,14 @@
 """One run of a sweep: resolve, build, step the engine, apply the sensor models, serialise.
 
 The engine is driven directly (:class:`~vbi_ros.core.stepper.CoupledStepper`, one
-``advance`` call for the whole event) and the sensor models of :mod:`vbi_ros.sensors` are
-applied to the whole record at once. This gives the same samples as
-:class:`~vbi_ros.live.event.LiveEvent` + :class:`~vbi_ros.sensors.stream.SensorStream` (same
-probes, anti-aliasing filter, delay compensation, interpolation and noise streams; checked in
-``tests/test_sweep.py``) at a fraction of the cost (docs/sweep.md, "Engine path"), and, because
-the whole record is known, the engine runs on past the end of the event by the filters' group
-delay so every channel has all its samples up to the event's end (a live stream has to drop the
-last group-delay's worth of samples).
+``advance`` call for the whole event) and the live sensor pipeline,
+:class:`~vbi_ros.sensors.stream.SensorStream` restricted to the stored groups, is fed the whole
+record as one batch. Its samples do not depend on the batching, so a crossing's samples are bit
+for bit those of :class:`~vbi_ros.live.event.LiveEvent` with the same scenario, seed, noise flag
+and catalogue (``tests/test_sensor_pipeline.py``), at a fraction of the cost (docs/sweep.md,
+"Engine path"). The engine runs on past the end of the event by the filters' group delay so
+every channel has all its samples up to the event's end, and the streams are clipped there,
+as a live event told to :meth:`~vbi_ros.live.event.LiveEvent.stop_at` it.
 
 The bridge (beam matrices and modes) and the generated road are cached per worker process:
 runs that share everything but the vehicles and solver settings reuse them.
@@ -23,7 +23,6 @@ import json
 import math
 import time
 import traceback
-import zlib
 from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 from enum import Enum
@@ -34,7 +33,6 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
-import scipy.signal
 from numpy.typing import NDArray
 
 from vbi_ros.core.beam import BeamModel
@@ -52,10 +50,9 @@ from vbi_ros.core.stepper import CoupledStepper, StepBatch
 from vbi_ros.errors import ScenarioError, VbiError
 from vbi_ros.scenario.build import build, build_config
 from vbi_ros.scenario.load import LoadedScenario
-from vbi_ros.sensors.catalogue import BridgeSensorGroup, Catalogue, NoisyTopic, load_catalogue
-from vbi_ros.sensors.noise import NoiseModel, NoiseSpec
-from vbi_ros.sensors.probes import BridgeProbe, VehicleProbe
-from vbi_ros.sensors.sampling import antialias_taps
+from vbi_ros.sensors.catalogue import BridgeSensorGroup, Catalogue, load_catalogue
+from vbi_ros.sensors.probes import BridgeProbe
+from vbi_ros.sensors.stream import SensorStream
 from vbi_ros.sweep.resolve import ResolvedRun, resolve_run, validate_run
 from vbi_ros.sweep.spec import FORMAT_VERSION, Sweep, SweepError
 
@@ -270,59 +267,6 @@ def build_run_config(loaded: LoadedScenario, iso: Iso8608Spec | None) -> Simulat
 
 
 # ---------------------------------------------------------------------------- sensor models
-@functools.lru_cache(maxsize=64)
-def _taps(rate: float, dt: float) -> tuple[FloatArray | None, FloatArray | None]:
-    """Anti-aliasing taps and their steady-state filter state for a unit input."""
-    taps = antialias_taps(rate, dt)
-    if taps is None:
-        return None, None
-    # lfilter_zi(b, 1) of an FIR filter in closed form: zi[k] = sum(b[k+1:]).
-    tail = np.cumsum(taps[::-1])[::-1][1:].copy()
-    return taps, tail
-
-
-def group_delay(rate: float, dt: float, antialias: bool) -> float:
-    taps, _ = _taps(rate, dt) if antialias else (None, None)
-    return 0.0 if taps is None else (taps.size - 1) / 2 * dt
-
-
-def resample(t: FloatArray, values: FloatArray, rate: float, dt: float,
-             antialias: bool) -> tuple[FloatArray, FloatArray]:
-    """Whole-record equivalent of :class:`~vbi_ros.sensors.sampling.StreamResampler`: FIR
-    anti-aliasing (below the solver rate), group-delay compensation, samples at s/rate."""
-    taps, tail = _taps(rate, dt) if antialias else (None, None)
-    v = values
-    delay = 0.0
-    if taps is not None and tail is not None:
-        zi = tail[:, None] * values[0][None, :]
-        v, _ = scipy.signal.lfilter(taps, 1.0, values, axis=0, zi=zi)
-        delay = (taps.size - 1) / 2 * dt
-    tt = t - delay
-    last = math.floor(tt[-1] * rate + 1e-6)
-    ts = np.arange(0, last + 1) / rate
-    ts = ts[ts >= tt[0] - 1e-9]
-    out = np.empty((ts.size, v.shape[1]))
-    for c in range(v.shape[1]):
-        out[:, c] = np.interp(ts, tt, v[:, c])
-    return ts, out
-
-
-def stream_seed(master: int, *names: str) -> int:
-    """The per-group noise seed of :class:`~vbi_ros.sensors.stream.SensorStream`."""
-    return (master * 1_000_003 + zlib.crc32("/".join(names).encode())) % (2**32)
-
-
-def _noise(spec: NoisyTopic, rate: float, n: int, seed: int, density: float | None = None
-           ) -> NoiseModel | None:
-    ns = NoiseSpec(spec.noise_density if density is None else density, spec.bias,
-                   spec.bias_random_walk, spec.resolution, seed)
-    return None if ns.is_clean else NoiseModel(ns, rate, n)
-
-
-def _apply(noise: NoiseModel | None, values: FloatArray) -> FloatArray:
-    return values if noise is None else noise.apply(values)
-
-
 def _select(samples: GroupSamples, wanted: tuple[str, ...] | None, where: str) -> GroupSamples:
     if wanted is None:
         return samples
@@ -337,45 +281,54 @@ def _select(samples: GroupSamples, wanted: tuple[str, ...] | None, where: str) -
                         samples.t, samples.values[:, keep])
 
 
-def sensor_samples(config: SimulationConfig, plan: OutputPlan, seed: int, batch: StepBatch,
-                   t_end: float, dt: float, vehicle_ids: list[int], where: str
-                   ) -> tuple[GroupSamples, ...]:
-    """Samples of every planned group from the engine states ``batch``, up to ``t_end``."""
+def sensor_stream(config: SimulationConfig, plan: OutputPlan, seed: int, dt: float
+                  ) -> SensorStream:
+    """The live sensor pipeline for the planned groups only (catalogue rates overridden by
+    the plan), with the cached probes of the bridge groups; vehicles are added by
+    :func:`sensor_samples`. ``dt`` [s] is the solver step, ``seed`` the run's sensor seed."""
     beam = config.beam
     cat = plan.catalogue
-    u_full = beam.expand(batch.beam_u)
-    a_full: FloatArray | None = None
+    wanted = {gp.group for gp in plan.groups}
+    probes = {g.value: _bridge_probe(beam, g, getattr(cat.bridge, g.value))
+              for g in BRIDGE_GROUPS if g in wanted and getattr(cat.bridge, g.value).sensors}
+    return SensorStream(beam, cat, dt, seed, plan.noise, groups=[g.value for g in wanted],
+                        probes=probes)
+
+
+def sensor_samples(config: SimulationConfig, plan: OutputPlan, seed: int, batch: StepBatch,
+                   t_end: float, dt: float, vehicle_ids: list[int], where: str,
+                   stream: SensorStream | None = None) -> tuple[GroupSamples, ...]:
+    """Samples of every planned group from the engine states ``batch`` (the whole record from
+    the t = 0 snapshot, one batch), up to ``t_end`` [s], in plan order; vehicle groups hold
+    the channels of every vehicle (``vehicles[i].<channel>``). ``stream`` is
+    :func:`sensor_stream`'s (built here when None) and must not have been fed yet."""
+    if stream is None:
+        stream = sensor_stream(config, plan, seed, dt)
+    for entry, vid in zip(config.vehicles, vehicle_ids):
+        stream.add_vehicle(vid, entry.name, entry.model, 0.0)
+    wanted = {gp.group for gp in plan.groups}
+    speeds = fronts = None
+    if GroupName.VEHICLE_STATE in wanted:
+        speeds = {vid: e.motion.speed(batch.t) for e, vid in zip(config.vehicles, vehicle_ids)}
+        fronts = {vid: e.motion.position(batch.t) for e, vid in zip(config.vehicles, vehicle_ids)}
+    bridge, per_vehicle = stream.process(batch, speeds, fronts)
+    produced: dict[GroupName, list[GroupSamples]] = {}
+    for smp in bridge:
+        produced.setdefault(GroupName(smp.group), []).append(
+            GroupSamples(GroupName(smp.group), smp.channels, smp.t, smp.values))
+    for i, vid in enumerate(vehicle_ids):
+        prefix = f"vehicles[{i}]."
+        for smp in per_vehicle.get(vid, []):
+            produced.setdefault(GroupName(smp.group), []).append(
+                GroupSamples(GroupName(smp.group), tuple(prefix + c for c in smp.channels),
+                             smp.t, smp.values))
     out: list[GroupSamples] = []
+    end = t_end + 1e-9
     for gp in plan.groups:
-        g = gp.group
-        if g in BRIDGE_GROUPS:
-            spec: BridgeSensorGroup = getattr(cat.bridge, g.value)
-            xs = np.array([s.position(beam.length) for s in spec.sensors])
-            if np.any((xs < 0) | (xs > beam.length)):
-                raise ScenarioError(f"sensors.bridge.{g.value}: a sensor lies off the "
-                                    f"{beam.length:g} m bridge")
-            probe = _bridge_probe(beam, g, spec)
-            if g is GroupName.ACCELEROMETERS:
-                if a_full is None:
-                    a_full = beam.expand(batch.beam_a)
-                values = probe.acceleration(a_full)
-            elif g is GroupName.STRAIN_GAUGES:
-                values = probe.strain(u_full)
-            else:
-                values = probe.displacement(u_full)
-            ts, vs = resample(batch.t, values, gp.rate, dt, True)
-            noise = _noise(spec, gp.rate, xs.size, stream_seed(seed, g.value)) if plan.noise else None
-            groups = [GroupSamples(g, tuple(s.id for s in spec.sensors), ts, _apply(noise, vs))]
-        elif g is GroupName.BRIDGE_SHAPE:
-            ts, vs = resample(batch.t, u_full[:, 0::2], gp.rate, dt, False)
-            groups = [GroupSamples(g, tuple(f"node{j}" for j in range(beam.n_nodes)), ts, vs)]
-        else:
-            groups = []
-            for i, (entry, vid) in enumerate(zip(config.vehicles, vehicle_ids)):
-                groups.append(_vehicle_group(g, gp, i, entry, batch, vid, plan, seed, dt))
-        for s in groups:
-            keep = s.t <= t_end + 1e-9
-            s = GroupSamples(s.group, s.channels, s.t[keep], s.values[keep])
+        for s in produced.get(gp.group, []):
+            if s.t.size and s.t[-1] > end:
+                keep = s.t <= end
+                s = GroupSamples(s.group, s.channels, s.t[keep], s.values[keep])
             out.append(_select(s, gp.channels, where))
     return tuple(_merge(out))
 
@@ -391,6 +344,9 @@ def _bridge_probe(beam: BeamModel, group: GroupName, spec: BridgeSensorGroup) ->
     if hit is not None and hit[0] is beam:
         return hit[1]
     xs = np.array([s.position(beam.length) for s in spec.sensors])
+    if np.any((xs < 0) | (xs > beam.length)):
+        raise ScenarioError(f"sensors.bridge.{group.value}: a sensor lies off the "
+                            f"{beam.length:g} m bridge")
     probe = BridgeProbe.build(beam, xs, np.full(xs.size, spec.gauge_length),
                               np.full(xs.size, spec.neutral_axis_distance))
     _PROBES[key] = (beam, probe)
@@ -410,37 +366,6 @@ def _merge(samples: list[GroupSamples]) -> list[GroupSamples]:
         else:
             merged[s.group] = s
     return list(merged.values())
-
-
-def _vehicle_group(g: GroupName, gp: GroupPlan, i: int, entry: VehicleEntry, batch: StepBatch,
-                   vid: int, plan: OutputPlan, seed: int, dt: float) -> GroupSamples:
-    vb = batch.vehicles[vid]
-    cat = plan.catalogue.vehicles
-    prefix = f"vehicles[{i}]."
-    model = entry.model
-    if g is GroupName.IMU:
-        probe = VehicleProbe.build(model)
-        vals = np.column_stack([probe.body_acceleration(vb.qdd), probe.pitch_rate(vb.qd)])
-        ts, vs = resample(batch.t, vals, gp.rate, dt, True)
-        if plan.noise:
-            acc = _noise(cat.imu, gp.rate, 1, stream_seed(seed, "imu", entry.name))
-            gyro = NoiseModel(NoiseSpec(cat.imu.gyro_noise_density, 0.0, 0.0, 0.0,
-                                        stream_seed(seed, "gyro", entry.name)), gp.rate, 1)
-            vs = np.column_stack([_apply(acc, vs[:, :1]), gyro.apply(vs[:, 1:])])
-        return GroupSamples(g, (prefix + "accel_z", prefix + "pitch_rate"), ts, vs)
-    if g is GroupName.AXLE_ACCELEROMETERS:
-        probe = VehicleProbe.build(model)
-        n_axles = len(model.spec.axles)
-        ts, vs = resample(batch.t, probe.axle_accelerations(vb.qdd), gp.rate, dt, True)
-        if plan.noise:
-            vs = _apply(_noise(cat.axle_accelerometers, gp.rate, n_axles,
-                               stream_seed(seed, "axles", entry.name)), vs)
-        return GroupSamples(g, tuple(f"{prefix}axle{j + 1}" for j in range(n_axles)), ts, vs)
-    m = entry.motion
-    vals = np.column_stack([m.position(batch.t), m.speed(batch.t), vb.contact_force])
-    ts, vs = resample(batch.t, vals, gp.rate, dt, False)
-    names = ("x", "speed", *(f"contact_force_{k + 1}" for k in range(model.n_wheels)))
-    return GroupSamples(g, tuple(prefix + n for n in names), ts, vs)
 
 
 # ---------------------------------------------------------------------------- one run
@@ -526,10 +451,8 @@ def simulate_run(sweep: Sweep, index: int, plan: OutputPlan | None = None) -> Ru
     check_time_step(config, dt)
     options = config.options if dt == config.options.dt else replace(config.options, dt=dt)
     n_steps = t.size - 1
-    delays = [group_delay(g.rate, dt, g.group not in (GroupName.BRIDGE_SHAPE,
-                                                      GroupName.VEHICLE_STATE))
-              for g in plan.groups]
-    n_pad = math.ceil(max(delays, default=0.0) / dt) + 2
+    stream = sensor_stream(config, plan, run.sensor_seed, dt)
+    n_pad = math.ceil(stream.max_delay / dt) + 2
     t_end = float(t[-1])
     check_profile_coverage(config, t_end + n_pad * dt)
     stepper = CoupledStepper(config.beam, config.profile, options)
@@ -539,7 +462,7 @@ def simulate_run(sweep: Sweep, index: int, plan: OutputPlan | None = None) -> Ru
     batch = _concat(raw, accelerations=GroupName.ACCELEROMETERS in wanted,
                     vehicles=bool(wanted & set(VEHICLE_GROUPS)))
     samples = sensor_samples(config, plan, run.sensor_seed, batch, t_end, dt, ids,
-                             f"{sweep.source} run {index}")
+                             f"{sweep.source} run {index}", stream)
     truth = ground_truth(config, run, t_end) | liftoff_truth(raw, ids, t_end)
     return RunData(run, samples, truth, t_end, {"scenario_json": loaded.text})
 
