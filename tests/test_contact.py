@@ -25,7 +25,7 @@ import yaml
 
 from vbi_ros.core.beam import BeamSpec, build_beam, simply_supported
 from vbi_ros.core.contact import ContactModel
-from vbi_ros.core.liftoff import detect_liftoff
+from vbi_ros.core.liftoff import LiftoffTracker, detect_liftoff
 from vbi_ros.core.motion import Direction, constant_speed
 from vbi_ros.core.newmark import NewmarkConstants
 from vbi_ros.core.profile import RampProfile, StepProfile
@@ -85,6 +85,22 @@ def test_detect_liftoff_intervals_first_time_and_duration() -> None:
     assert d["wheels"][0]["wheel"] == 1 and d["wheels"][0]["intervals_s"][0] == [1 / 8, 3 / 8]
     with pytest.raises(ValueError, match="force has shape"):
         detect_liftoff(t, f[:5])
+
+
+def test_streaming_tracker_matches_the_whole_history() -> None:
+    rng = np.random.default_rng(15)
+    t = np.arange(400) * 1e-3
+    f = np.cumsum(rng.normal(size=(400, 3)), axis=0) + 2.0
+    air = rng.random((400, 3)) < 0.05
+    f[air] = 0.0
+    whole = detect_liftoff(t, f, air)
+    for _ in range(5):
+        cuts = np.sort(rng.choice(np.arange(1, 400), size=12, replace=False))
+        tracker = LiftoffTracker(3)
+        for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [400]])):
+            tracker.update(t[a:b], f[a:b], air[a:b])
+        assert tracker.report() == whole
+    assert LiftoffTracker(2).report().lifted is False
 
 
 # ------------------------------------------------------------------------ linear (default)
@@ -328,6 +344,27 @@ def test_shipped_lift_off_scenario() -> None:
     lin = simulate(SimulationConfig(cfg.beam, cfg.profile, cfg.vehicles,
                                     StepperOptions(cfg.options.dt), cfg.duration))
     assert lin.vehicles[0].contact_force.min() == pytest.approx(-8.5e3, abs=100)
+
+
+def test_live_event_reports_lift_off_when_the_vehicle_leaves() -> None:
+    from vbi_ros.live.event import LiveEvent
+    from vbi_ros.sensors.catalogue import load_catalogue as load_sensors
+
+    cfg = build_config(load_scenario(SCENARIOS / "liftoff_quarter_car.yaml"))
+    offline = simulate(cfg).liftoff()[0].wheels[0]
+    event = LiveEvent(cfg, load_sensors(), noise=False)
+    batch = event.start()
+    reports = {}
+    for _ in range(100):
+        batch = event.advance(500)
+        reports.update(batch.liftoff)
+        if batch.left:
+            break
+    assert batch.left and list(reports) == [batch.left[0].vehicle_id]
+    live = reports[batch.left[0].vehicle_id].wheels[0]
+    assert len(live.intervals) == len(offline.intervals) == 1
+    assert live.first_time == pytest.approx(offline.first_time, abs=1e-9)
+    assert live.total_duration == pytest.approx(offline.total_duration, abs=1e-9)
 
 
 def test_summary_and_npz_report_lift_off(tmp_path: Path) -> None:

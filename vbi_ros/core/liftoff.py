@@ -122,6 +122,57 @@ def detect_liftoff(t: FloatArray, force: FloatArray, airborne: BoolArray | None 
     return LiftoffReport(tuple(wheels))
 
 
+class LiftoffTracker:
+    """:func:`detect_liftoff` for a stream: feed the samples of one vehicle batch by batch,
+    in time order (:meth:`update`), and read the :meth:`report` at any time (an interval
+    still lifted is ``open`` and ends at the last sample seen). Same intervals as
+    :func:`detect_liftoff` on the whole history."""
+
+    def __init__(self, n_wheels: int) -> None:
+        self._n = int(n_wheels)
+        self._done: list[list[LiftoffInterval]] = [[] for _ in range(self._n)]
+        self._start: list[float | None] = [None] * self._n
+        self._low = [0.0] * self._n
+        self._count = [0] * self._n
+        self._last_t: float | None = None
+
+    def update(self, t: FloatArray, force: FloatArray, airborne: BoolArray | None = None) -> None:
+        """Samples at times ``t`` (n,) [s]: forces (n, n_wheels) [N], airborne flags or ``None``."""
+        t = np.asarray(t, dtype=np.float64)
+        force = np.asarray(force, dtype=np.float64).reshape(t.size, self._n)
+        lifted = force < 0.0
+        if airborne is not None:
+            lifted = lifted | np.asarray(airborne, dtype=bool).reshape(t.size, self._n)
+        if t.size == 0:
+            return
+        for w in range(self._n):
+            col = lifted[:, w]
+            if not col.any() and self._start[w] is None:
+                continue
+            for k in range(t.size):  # only batches with lift-off get here
+                if col[k]:
+                    if self._start[w] is None:
+                        self._start[w], self._low[w], self._count[w] = float(t[k]), 0.0, 0
+                    self._low[w] = min(self._low[w], float(force[k, w]))
+                    self._count[w] += 1
+                elif self._start[w] is not None:
+                    self._done[w].append(LiftoffInterval(self._start[w], float(t[k]), False,  # type: ignore[arg-type]
+                                                         self._low[w], self._count[w]))
+                    self._start[w] = None
+        self._last_t = float(t[-1])
+
+    def report(self) -> LiftoffReport:
+        """The lift-off so far."""
+        wheels = []
+        for w in range(self._n):
+            intervals = list(self._done[w])
+            start = self._start[w]
+            if start is not None and self._last_t is not None:
+                intervals.append(LiftoffInterval(start, self._last_t, True, self._low[w], self._count[w]))
+            wheels.append(WheelLiftoff(w, tuple(intervals)))
+        return LiftoffReport(tuple(wheels))
+
+
 def format_liftoff(name: str, report: LiftoffReport, max_intervals: int = 3) -> list[str]:
     """Summary lines of the wheels of vehicle ``name`` that lifted off (none if no wheel did)."""
     lines = []
@@ -138,4 +189,5 @@ def format_liftoff(name: str, report: LiftoffReport, max_intervals: int = 3) -> 
     return lines
 
 
-__all__ = ["LiftoffInterval", "LiftoffReport", "WheelLiftoff", "detect_liftoff", "format_liftoff"]
+__all__ = ["LiftoffInterval", "LiftoffReport", "LiftoffTracker", "WheelLiftoff", "detect_liftoff",
+           "format_liftoff"]

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vbi_ros.core.contact import wheel_positions
+from vbi_ros.core.liftoff import LiftoffReport, LiftoffTracker
 from vbi_ros.core.profile import check_coverage
 from vbi_ros.core.simulate import SimulationConfig, VehicleEntry, check_time_step
 from vbi_ros.core.stepper import CoupledStepper, StepBatch
@@ -60,6 +61,9 @@ class LiveBatch:
     joined: list[VehicleRecord]
     left: list[VehicleRecord]
     axle_events: list[AxleEvent] = field(default_factory=list)  # ground truth of the detector events
+    liftoff: dict[int, LiftoffReport] = field(default_factory=dict)
+    """Wheel lift-off over the whole stay of each vehicle in ``left`` (by vehicle id;
+    :mod:`vbi_ros.core.liftoff`: first time, duration and intervals per wheel)."""
 
     @property
     def axle_detections(self) -> list[AxleDetection]:
@@ -91,6 +95,7 @@ class LiveEvent:
         self._records: dict[int, VehicleRecord] = {}
         self._entries: dict[int, VehicleEntry] = {}
         self._names: set[str] = set()
+        self._liftoff: dict[int, LiftoffTracker] = {}
         self._started = False
         self._end: float | None = None
         self.max_delay = self.sensors.max_delay
@@ -176,6 +181,7 @@ class LiveEvent:
             vid = self.stepper.add_vehicle(entry.model, entry.motion, entry.name)
             self.sensors.add_vehicle(vid, entry.name, entry.model, self.t)
             self._entries[vid] = entry
+            self._liftoff[vid] = LiftoffTracker(entry.model.n_wheels)
             self._names.add(entry.name)
             rec = _record(vid, entry, self.t, self.beam.length)
             self._records[vid] = rec
@@ -199,6 +205,7 @@ class LiveEvent:
         self.axle_detectors.remove_vehicle(vid)
         self._entries.pop(vid)
         self._records.pop(vid)
+        self._liftoff.pop(vid, None)
         self._names.discard(st.name)
 
     # ------------------------------------------------------------------ stepping
@@ -225,6 +232,10 @@ class LiveEvent:
             self._remove(vid)
         return out
 
+    def liftoff(self, vehicle_id: int) -> LiftoffReport:
+        """Wheel lift-off of a vehicle in the event so far."""
+        return self._liftoff[vehicle_id].report()
+
     def _samples(self, batch: StepBatch, joined: list[VehicleRecord],
                  left: list[VehicleRecord]) -> LiveBatch:
         speeds = {vid: self._entries[vid].motion.speed(batch.t) for vid in batch.vehicles if vid in self._entries}
@@ -238,7 +249,15 @@ class LiveEvent:
             bridge = [_clip(s, end) for s in bridge]
             vehicles = {vid: [_clip(s, end) for s in groups] for vid, groups in vehicles.items()}
             axle_events = [e for e in axle_events if e.t <= end]
-        return LiveBatch(batch, bridge, vehicles, joined, left, axle_events)
+        for vid, vb in batch.vehicles.items():
+            tracker = self._liftoff.get(vid)
+            if tracker is not None:
+                keep = batch.t <= self._end + 1e-9 if self._end is not None else slice(None)
+                tracker.update(batch.t[keep], vb.contact_force[keep],
+                               None if vb.wheel_airborne is None else vb.wheel_airborne[keep])
+        liftoff = {rec.vehicle_id: self._liftoff[rec.vehicle_id].report()
+                   for rec in left if rec.vehicle_id in self._liftoff}
+        return LiveBatch(batch, bridge, vehicles, joined, left, axle_events, liftoff)
 
 
 def _clip(samples: Samples, end: float) -> Samples:
