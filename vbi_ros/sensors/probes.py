@@ -79,6 +79,7 @@ class BridgeProbe:
     strain_point: _Rows
     gauge_length: FloatArray
     neutral_axis_distance: FloatArray
+    free_dofs_input: bool = False  # True: reads free-DOF arrays (see :meth:`on_free_dofs`)
 
     @classmethod
     def build(cls, beam: BeamModel, x: FloatArray, gauge_length: FloatArray | None = None,
@@ -97,12 +98,14 @@ class BridgeProbe:
         """This probe reading free-DOF arrays (n, n_free), as the engine's batches hold them,
         instead of full ones (n, n_dof): no expansion to the full DOF vector per batch. The
         readings are those of the full-DOF probe (a fixed DOF contributes a zero either way)."""
+        if self.free_dofs_input:
+            return self
         n_free = int(beam.free_dofs.size)
         f2f = beam.full_to_free
         return replace(self, displacement_rows=self.displacement_rows.on_free(f2f, n_free),
                        strain_left=self.strain_left.on_free(f2f, n_free),
                        strain_right=self.strain_right.on_free(f2f, n_free),
-                       strain_point=self.strain_point.on_free(f2f, n_free))
+                       strain_point=self.strain_point.on_free(f2f, n_free), free_dofs_input=True)
 
     def displacement(self, u_full: FloatArray) -> FloatArray:
         """Vertical displacement (n, p) [m] from full-DOF displacements (n, n_dof)."""

@@ -92,8 +92,9 @@ class SensorStream:
     ``dt`` [s] is the solver step of the batches; ``seed`` the master noise seed; ``noise``
     False gives the clean signals. ``groups`` (names of :data:`GROUPS`, None = all) limits the
     work to the groups a caller keeps: the others are neither computed nor returned. ``probes``
-    gives prebuilt full-DOF :class:`BridgeProbe` (:meth:`BridgeProbe.build`) of bridge groups
-    by name (e.g. cached across runs that share ``beam``); those missing are built here."""
+    gives prebuilt :class:`BridgeProbe` of bridge groups by name (:meth:`BridgeProbe.build`,
+    best already :meth:`~BridgeProbe.on_free_dofs`; e.g. cached across runs that share
+    ``beam``); those missing are built here."""
 
     beam: BeamModel
     catalogue: Catalogue

@@ -348,7 +348,7 @@ def _bridge_probe(beam: BeamModel, group: GroupName, spec: BridgeSensorGroup) ->
         raise ScenarioError(f"sensors.bridge.{group.value}: a sensor lies off the "
                             f"{beam.length:g} m bridge")
     probe = BridgeProbe.build(beam, xs, np.full(xs.size, spec.gauge_length),
-                              np.full(xs.size, spec.neutral_axis_distance))
+                              np.full(xs.size, spec.neutral_axis_distance)).on_free_dofs(beam)
     _PROBES[key] = (beam, probe)
     while len(_PROBES) > 4 * STRUCTURE_CACHE_SIZE:
         _PROBES.popitem(last=False)
