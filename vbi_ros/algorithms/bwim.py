@@ -389,7 +389,8 @@ class MosesBwim:
                 self._solve_calibration()
             self._solve(cluster)
             self._done.append((lo, hi))
-            earliest = min((self._window(v)[0] for v in self._vehicles.values()), default=now)
+            earliest = min(min((self._window(v)[0] for v in self._vehicles.values()), default=now),
+                           self.grouper.pending_from - 1.0)  # keep the strain of vehicles still being grouped
             for buf in self._buffers.values():
                 buf.prune(min(earliest, now) - self.baseline_window - 1.0)
 

@@ -148,8 +148,10 @@ def calibration(out: Path, quick: bool = False) -> dict[str, Any]:
     cal_times = [c["t"] for c in cal]
     weighed = [r for r in reports[1].results
                if not any(abs(float(r.get("t", -1e9)) - tc) < 1.0 for tc in cal_times)]
+    weighed_truth = {**gt, "vehicles": [v for v in truth
+                                        if not any(abs(float(v["arrival_time"]) - tc) < 1.0 for tc in cal_times)]}
     scores = {"model_influence_line": score(reports[0].results, gt),
-              "calibrated_influence_line": score(weighed, gt)}
+              "calibrated_influence_line": score(weighed, weighed_truth)}
     _write(out, "calibration", out_doc, gt, scores)
     return scores
 
