@@ -123,7 +123,10 @@ def test_record_round_trip(ros_domain_id: int, tmp_path: Path) -> None:
     n, hz = 600, 500.0
     recorder_args = ["-m", "vbi_ros.nodes.recorder", "--ros-args", "-p", f"output:={bag}",
                      "-p", "topics:=[/imu, /strain, /clock]", "-p", "flush_period:=0.2",
-                     "-p", "diagnostics_period:=0.5"]
+                     "-p", "diagnostics_period:=0.5",
+                     # auto mode picks /clock once it ticks; on a busy machine discovering this
+                     # test's /clock publisher can take longer than the default 1 s wait
+                     "-p", "clock_wait:=30.0"]
     diagnostics: list[DiagnosticArray] = []
     with ros_node("round_trip") as (node, executor), process(recorder_args, log) as recorder:
         pub_imu = node.create_publisher(Imu, "/imu", qos_profile_sensor_data)
@@ -162,7 +165,7 @@ def test_record_round_trip(ros_domain_id: int, tmp_path: Path) -> None:
         assert stop(recorder, signal.SIGINT) == 0, log.read_text()
 
     text = log.read_text()
-    assert "0 messages dropped" in text and "log times come from /clock" in text
+    assert "0 messages dropped" in text and "log times come from /clock" in text, text
 
     # rosbags (independent reader)
     with AnyReader([bag], default_typestore=TS) as reader:

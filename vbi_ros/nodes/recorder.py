@@ -74,6 +74,10 @@ FINISH_ROUNDS = 20
 """Most :data:`DRAIN_MAX`-sized takes per subscription when the recorder stops."""
 ORPHAN_AFTER_S = 2.0
 """A recorded topic without publishers is unsubscribed once its subscription is this old (s)."""
+EARLY_DISCOVERY_S = 10.0
+"""Wall seconds after start during which topics are looked for every
+:data:`EARLY_DISCOVERY_PERIOD_S` (then every ``discovery_period``)."""
+EARLY_DISCOVERY_PERIOD_S = 0.1
 TIMELINE_TICKS = 20_000
 """/clock ticks kept to date messages by (200 s at the solver's 100 ticks per sim s and rtf 1):
 a message is dated within SETTLE_AFTER_S, so older ticks are never needed."""
@@ -254,6 +258,10 @@ class Recorder:
         self._thread = threading.Thread(target=self._writer_loop, name="bag-writer", daemon=True)
         self._thread.start()
         wall_timer(node, config.discovery_period_s, self._discover)
+        # The first seconds decide how soon a run can start (the solver holds t = 0 until the
+        # recorder has subscribed to its topics): look every 0.1 s then.
+        self._early_until = time.monotonic() + EARLY_DISCOVERY_S
+        self._early_timer = wall_timer(node, EARLY_DISCOVERY_PERIOD_S, self._discover_early)
         wall_timer(node, 0.1, self._check_clock_wait)
         wall_timer(node, 0.05, self._settle_awaiting)
         if config.diagnostics_period_s > 0:
@@ -368,6 +376,12 @@ class Recorder:
         if topic not in self._skipped:
             self._skipped.add(topic)
             self.log.warn(f"not recording {topic}: {why}")
+
+    def _discover_early(self) -> None:
+        if time.monotonic() > self._early_until:
+            self._early_timer.cancel()
+            return
+        self._discover()
 
     def _discover(self) -> None:
         if self.buffer.closed:
