@@ -236,8 +236,9 @@ class MosesBwim:
         self._cal_entries = [(float(c["t"]), [float(a) for a in c["axle_loads"]]) for c in (calibration or [])]
         self.calibration: dict[str, list[float]] = {}  # vehicle id -> known loads, once found
         self.calibration_time_tolerance = float(calibration_time_tolerance)
-        self.grouping = {"gap_threshold": float(gap_threshold), "min_speed": float(min_speed),
-                         "max_speed": float(max_speed)}
+        self.gap_threshold = float(gap_threshold)
+        self.min_speed = float(min_speed)
+        self.max_speed = float(max_speed)
         self.calibration_file = calibration_file
         self.flexural_rigidity = flexural_rigidity
         self.moment_factor = moment_factor
@@ -298,9 +299,14 @@ class MosesBwim:
         if self.il_source == InfluenceLineSource.CALIBRATED and self.calibration_file:
             self._load_calibration(Path(self.calibration_file))
         self.lanes = {d.id: d.lane for d in context.axle_detectors}
-        self.grouper = AxleGrouper(self.detectors, lanes=self.lanes, **self.grouping)
+        self.grouper = self.make_grouper()
         if self.il_source == InfluenceLineSource.CALIBRATED and not self._cal_entries and not self._calibrated:
             raise ValueError("influence_line='calibrated' needs 'calibration' trucks or a 'calibration_file'")
+
+    def make_grouper(self) -> AxleGrouper:
+        """A new axle grouping with this algorithm's parameters (after :meth:`configure`)."""
+        return AxleGrouper(self.detectors, gap_threshold=self.gap_threshold, min_speed=self.min_speed,
+                           max_speed=self.max_speed, lanes=self.lanes)
 
     def _load_calibration(self, path: Path) -> None:
         data = json.loads(path.read_text(encoding="utf-8"))

@@ -22,7 +22,7 @@ from typing import Any
 
 import yaml
 
-from vbi_ros.algorithms.axle_grouping import AxleGrouper, separation_accuracy
+from vbi_ros.algorithms.axle_grouping import separation_accuracy
 from vbi_ros.algorithms.bwim import MosesBwim
 from vbi_ros.algorithms.driveby import DriveByFrequency
 from vbi_ros.algorithms.runner import Replay, RunReport, run_on_event, run_on_result
@@ -188,14 +188,14 @@ def traffic(out: Path, quick: bool = False) -> dict[str, Any]:
     scores = {"single_presence": score(reports[0].results, gt, conditions=conditions),
               "incl_multiple_presence": score(reports[0].results, gt, include_multiple=True, conditions=conditions)}
     # separation accuracy of the grouping the BWIM uses, on the same anonymous detections
-    grouper = AxleGrouper(bwim.detectors, lanes=bwim.lanes, **bwim.grouping)
+    grouper = bwim.make_grouper()
     grouped = []
     for e in sorted(axle_truth, key=lambda e: e.t):
         d = e.detection()
         if d is not None:
             grouper.add(d)
     grouped = grouper.poll(math.inf, final=True)
-    sep = separation_accuracy(grouped, gt["axle_detections"])
+    sep = separation_accuracy(grouped, [e.as_dict() for e in axle_truth])
     scores["separation"] = {k: v for k, v in sep.items() if k != "wrong_groups"} | {
         "detector_events": {k.value: sum(e.kind == k for e in axle_truth) for k in DetectionKind},
         "unexplained_detections": len(grouper.unexplained)}

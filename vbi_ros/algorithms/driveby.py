@@ -120,7 +120,8 @@ class DriveByFrequency:
         self.axle_offset = float(axle_offset)
         self._odo: dict[str, _Series] = {}
         self.edge_fraction = float(edge_fraction)
-        self.grouping = {"min_speed": float(min_speed), "gap_threshold": float(gap_threshold)}
+        self.min_speed = float(min_speed)
+        self.gap_threshold = float(gap_threshold)
         self.axle = int(axle)
         self.vehicle_frequency = vehicle_frequency_hz
         self.body_frequency = body_frequency_hz
@@ -141,7 +142,7 @@ class DriveByFrequency:
         self.model_f1 = context.frequencies_hz[0] if context.frequencies_hz else None
         if self.timing == "axle_detectors":
             self.grouper = AxleGrouper(self.detectors, lanes={d.id: d.lane for d in context.axle_detectors},
-                                       **self.grouping)
+                                       min_speed=self.min_speed, gap_threshold=self.gap_threshold)
         if self.band is None:
             self.band = (0.5 * self.model_f1, 1.5 * self.model_f1) if self.model_f1 else (1.0, 30.0)
 
@@ -252,17 +253,17 @@ class DriveByFrequency:
             if not final and (not series or max(x.latest for x in series) < w[1] + self.margin):
                 continue
             self._vehicles.pop(key)
-            name, cands = self._owner(w)
-            if name is None:
+            owner, cands = self._owner(w)
+            if owner is None:
                 if cands or final:
                     self._results.append({"kind": "driveby", "vehicle": None, "crossing": key, "t": w[0],
                                           "status": "ambiguous" if cands else "no_data", "candidates": cands,
                                           "message": "no single instrumented vehicle's data covers the crossing"})
                 continue
-            if self.only is not None and name not in self.only:
+            if self.only is not None and owner not in self.only:
                 continue
             assert v.geometry is not None
-            self._analyse(name, v.geometry.speed, w)
+            self._analyse(owner, v.geometry.speed, w)
 
     def _analyse(self, name: str, speed: float, w: tuple[float, float]) -> None:
         assert self.band is not None
