@@ -217,6 +217,8 @@ BAD = [
     (f"base: {BASE}\nprofile: {{road_class: A}}\ngrid:\n  profile.sead: [1]\n",
      "grid.profile.sead: unknown field of the ISO 8608 road"),
     ("- just\n- a list\n", "a sweep file must be a YAML mapping"),
+    (f"base: {BASE}\ngrid:\n  solver.dt: [1.0e-9]\n", "bad.yaml run 0: solver.dt"),
+    (f"base: {BASE}\ngrid:\n  solver.duration: [1.0e12]\n", "time steps"),
 ]
 
 

@@ -26,6 +26,7 @@ from vbi_ros.sweep.run import (
     RunOutcome,
     RunStatus,
     build_run_config,
+    check_run_budget,
     execute_run,
     output_plan,
     pin_blas,
@@ -184,7 +185,7 @@ def check_sweep(sweep: Sweep) -> None:
     output_plan(sweep)
     run = resolve_run(sweep, 0)
     loaded, iso = validate_run(run, sweep)
-    build_run_config(loaded, iso)
+    check_run_budget(build_run_config(loaded, iso), f"{sweep.source} run 0")
 
 
 def run_sweep(sweep: Sweep, folder: Path, *, workers: int | None = None,

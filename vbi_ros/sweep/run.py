@@ -48,6 +48,7 @@ from vbi_ros.core.simulate import (
 )
 from vbi_ros.core.stepper import CoupledStepper, StepBatch
 from vbi_ros.errors import ScenarioError, VbiError
+from vbi_ros.scenario.budget import check_run
 from vbi_ros.scenario.build import build, build_config
 from vbi_ros.scenario.load import LoadedScenario
 from vbi_ros.sensors.catalogue import BridgeSensorGroup, Catalogue, load_catalogue
@@ -244,6 +245,15 @@ def _structure_key(loaded: LoadedScenario, iso: Iso8608Spec | None) -> str:
     blob = json.dumps({"rest": rest, "base": str(loaded.base_dir), "iso": repr(iso)},
                       sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def check_run_budget(config: SimulationConfig, where: str) -> None:
+    """The offline step and memory limits of one run (scenarios/README.md, Limits), checked
+    before anything is allocated; :class:`ScenarioError` naming the run."""
+    try:
+        check_run(config)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
 
 
 def build_run_config(loaded: LoadedScenario, iso: Iso8608Spec | None) -> SimulationConfig:
@@ -447,6 +457,7 @@ def simulate_run(sweep: Sweep, index: int, plan: OutputPlan | None = None) -> Ru
     run = resolve_run(sweep, index)
     loaded, iso = validate_run(run, sweep)
     config = build_run_config(loaded, iso)
+    check_run_budget(config, f"{sweep.source} run {index}")
     t, dt = time_grid(config)
     check_time_step(config, dt)
     options = config.options if dt == config.options.dt else replace(config.options, dt=dt)
