@@ -132,3 +132,19 @@ def test_unwritable_output_is_refused_before_simulating(tmp_path: Path, capsys: 
     out = tmp_path / "missing_dir" / "out.npz"
     assert main(["simulate", str(SCENARIOS / "verification" / "ramp.yaml"), "-o", str(out)]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_verify_holds_the_run_to_the_step_limit_before_allocating(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    from vbi_ros.cli.main import main as cli_main
+
+    path = tmp_path / "tiny_dt.yaml"
+    path.write_text(
+        "name: tiny_dt\n"
+        "bridge: {length: 25.0, elements: 10, youngs_modulus: 3.5e10, second_moment_of_area: 1.39, "
+        "mass_per_length: 18358}\n"
+        "vehicles:\n  - model: sprung_mass\n    mass: 5750\n    stiffness: 1.595e6\n"
+        "    motion: {direction: left_to_right, start_x: 0.0, speed: 25.0}\n"
+        "solver: {dt: 1.0e-9}\n")
+    assert cli_main(["verify", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "solver.dt = 1e-09" in err and "at most" in err, err

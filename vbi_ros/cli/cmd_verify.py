@@ -23,9 +23,12 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from vbi_ros.core.verification import compare
     from vbi_ros.scenario import build_config, load_scenario
+    from vbi_ros.scenario.budget import check_run
 
     loaded = load_scenario(args.scenario)
-    cmp = compare(build_config(loaded), n_modes=args.modes)
+    config = build_config(loaded)
+    check_run(config)  # the FE run's steps and memory, before anything is allocated
+    cmp = compare(config, n_modes=args.modes)
     ok = cmp.relative_difference <= args.tolerance
     print(f"{loaded.scenario.name}: mid-span (x = {cmp.x:.3f} m) deflection over {cmp.t.size} samples")
     print(f"  peak FE {cmp.peak_finite_element * 1e3:.6f} mm, analytical {cmp.peak_analytical * 1e3:.6f} mm")
