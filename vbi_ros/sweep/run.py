@@ -441,8 +441,8 @@ def liftoff_truth(batches: list[StepBatch], ids: list[int], t_end: float) -> dic
     for i, vid in enumerate(ids):
         parts = [b.vehicles[vid] for b in batches]
         force = np.concatenate([p.contact_force for p in parts])[keep]
-        air = [p.wheel_airborne for p in parts]
-        flags = np.concatenate(air)[keep] if all(a is not None for a in air) else None  # type: ignore[arg-type]
+        air = [p.wheel_airborne for p in parts if p.wheel_airborne is not None]
+        flags: NDArray[np.bool_] | None = np.concatenate(air)[keep] if len(air) == len(parts) else None
         rep = detect_liftoff(t[keep], force, flags)
         p = f"truth.vehicles[{i}]."
         out[p + "liftoff_first_time_s"] = [float("nan") if w.first_time is None else w.first_time
