@@ -361,6 +361,7 @@ class CoupledStepper:
         rel = np.array(released, dtype=bool)
         failed = -1
         s = 0
+        window = n  # linear look-ahead: short after a landing (lift-off often follows), then growing
 
         def keep(part: FastBatch, rows: slice, at: int, k: int) -> None:
             for name in ("beam_u", "beam_v", "beam_a", "q", "qd", "qdd", "force"):
@@ -368,9 +369,11 @@ class CoupledStepper:
 
         while s < n:
             if not rel.any():
-                part = fast.advance(vset, _contact_slice(con, s, n), bstate, vstate,  # type: ignore[arg-type]
+                end = min(n, s + window)
+                part = fast.advance(vset, _contact_slice(con, s, end), bstate, vstate,  # type: ignore[arg-type]
                                     opts.include_slope_term, opts.interaction)
-                valid = n - s if part.failed < 0 else part.failed + 1
+                valid = end - s if part.failed < 0 else part.failed + 1
+                window *= 4
                 tension = np.flatnonzero((part.force[:valid] < 0.0).any(axis=1))
                 k = valid if tension.size == 0 else int(tension[0])
                 if k > 0:
@@ -389,6 +392,7 @@ class CoupledStepper:
             bstate = tuple(a[0].copy() for a in (step.beam_u, step.beam_v, step.beam_a))
             vstate = tuple(a[0].copy() for a in (step.q, step.qd, step.qdd))
             s += 1
+            window = 16
             if step.failed >= 0:
                 failed = s - 1
                 break
