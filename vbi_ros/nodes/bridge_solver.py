@@ -857,9 +857,16 @@ class BridgeSolver(Node):
         self._retiring = keep
 
     def _end_run(self) -> None:
+        first = not self._finished
         self._finished = True
         if self._stopped_wall is None:
             self._stopped_wall = time.monotonic()
+        if first and self._run_started_wall is not None:
+            wall = self._stopped_wall - self._run_started_wall
+            sim = self._released_ns * 1e-9
+            self.get_logger().info(  # type: ignore[no-untyped-call]
+                f"streamed {sim:.3f} s of sim time in {wall:.2f} s of wall time (RTF {sim / wall if wall > 0 else 0.0:.2f}, "
+                f"held back by subscribers {self._stalled_s:.2f} s); {self._sent} messages published")
 
     # ------------------------------------------------------------------ diagnostics
     def _publish_diagnostics(self) -> None:
