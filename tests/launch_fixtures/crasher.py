@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from rclpy.context import Context
 from rclpy.node import Node
 
-from vbi_ros.launch.single_process import run_standalone
+from vbi_ros.nodes.standalone import run_standalone
 
 
 class Crasher(Node):

@@ -34,7 +34,7 @@ from vbi_ros.sensors.stream import Samples
 from vbi_ros.algorithms.runner import Harness, _beam_from_yaml, context_for, load_algorithm
 from vbi_ros.errors import VbiError
 from vbi_ros.io.atomic import write_json_atomic
-from vbi_ros.launch.single_process import run_standalone
+from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.nodes.qos import profile
 from vbi_ros.nodes.simclock import poll_sim_time
 from vbi_ros.nodes.ros_support import declare_clock_epoch, declare_float, declare_str, import_message_type, wall_timer

@@ -71,7 +71,7 @@ from std_msgs.msg import String
 
 from vbi_ros.bag.timesource import encode_clock
 from vbi_ros.errors import ParameterError, SolverError, VbiError
-from vbi_ros.launch.single_process import run_standalone
+from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.live.chunks import WindowChunker
 from vbi_ros.live.event import LiveBatch, LiveEvent
 from vbi_ros.live.flow import AckWindows, ConsumerKind, ConsumerWindows

@@ -57,7 +57,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from vbi_ros.errors import ParameterError, VbiError
-from vbi_ros.launch.single_process import run_standalone
+from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.nodes.qos import profile
 from vbi_ros.nodes.simclock import poll_sim_time
 from vbi_ros.nodes.ros_support import declare_clock_epoch, declare_float, declare_int, declare_str

@@ -29,7 +29,7 @@ from std_msgs.msg import String
 
 from vbi_ros.bag.timesource import decode_clock
 from vbi_ros.errors import ScenarioError, VbiError
-from vbi_ros.launch.single_process import run_standalone
+from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.nodes.polling import PolledGroup, take_all
 from vbi_ros.nodes.qos import profile
 from vbi_ros.nodes.simclock import poll_sim_time
