@@ -158,7 +158,7 @@ def _run_dask(camp: Campaign, todo: list[int], address: str, sink: Callable[[Seg
             first.append(submit(i))
             if len(first) >= window:
                 break
-        queue = as_completed(first)  # type: ignore[no-untyped-call]
+        queue = as_completed(first, loop=client.loop)  # type: ignore[no-untyped-call]
         try:
             for fut in queue:
                 outcome = fut.result()

@@ -51,6 +51,12 @@ from vbi_ros.io.atomic import write_json_atomic
 
 FloatArray = NDArray[np.float64]
 IDENTIFIED = "identified.json"
+TRIM_QUANTILE = 0.999
+TRIM_PASSES = 3
+TRIM_MAD = 4.0
+"""Training outliers: segments with a residual beyond TRIM_MAD robust standard deviations of
+any mode, then those whose T² exceeds the χ²_p quantile TRIM_QUANTILE, are dropped from the
+training set and the fit repeated (at most TRIM_PASSES times)."""
 SCORES = "scores.json"
 
 
@@ -139,14 +145,36 @@ def novelty(camp: Campaign, rows: list[dict[str, Any]]) -> dict[str, Any]:
                             f"every mode identified; need at least {p + 5}")
     knee = m.freezing_knee if (m.freezing_knee is not None and int((temp[train] < m.freezing_knee).sum()) >= 5) else None
     x_all = _design(temp, knee)
+    chi = float(scipy.stats.chi2.ppf(TRIM_QUANTILE, p))
+    trimmed = 0
+    # Robust first pass (masking: one gross outlier inflates the covariance that should expose
+    # it): residuals further than TRIM_MAD robust standard deviations (1.4826·MAD) from their
+    # median in any mode are dropped before the classical fit.
     coef = np.linalg.lstsq(x_all[train], f[train], rcond=None)[0]
-    pred = x_all @ coef
-    resid = (f - pred) / pred
-    mean = resid[train].mean(axis=0)
-    cov = np.cov(resid[train], rowvar=False).reshape(p, p)
-    inv = np.linalg.inv(cov)
-    d = resid - mean
-    t2 = np.where(ok, np.einsum("ij,jk,ik->i", np.nan_to_num(d), inv, np.nan_to_num(d)), np.nan)
+    r0 = (f - x_all @ coef)[train]
+    med = np.median(r0, axis=0)
+    mad = 1.4826 * np.median(np.abs(r0 - med), axis=0)
+    far = np.any(np.abs(r0 - med) > TRIM_MAD * np.maximum(mad, 1e-12), axis=1)
+    if int((~far).sum()) >= p + 5:
+        idx = np.flatnonzero(train)
+        train = train.copy()
+        train[idx[far]] = False
+        trimmed += int(far.sum())
+    for _ in range(TRIM_PASSES + 1):
+        coef = np.linalg.lstsq(x_all[train], f[train], rcond=None)[0]
+        pred = x_all @ coef
+        resid = (f - pred) / pred
+        mean = resid[train].mean(axis=0)
+        cov = np.cov(resid[train], rowvar=False).reshape(p, p)
+        inv = np.linalg.inv(cov)
+        d = resid - mean
+        t2 = np.where(ok, np.einsum("ij,jk,ik->i", np.nan_to_num(d), inv, np.nan_to_num(d)), np.nan)
+        outliers = train & (t2 > chi)
+        if not outliers.any() or int((train & ~outliers).sum()) < p + 5:
+            break
+        train = train & ~outliers
+        trimmed += int(outliers.sum())
+    n = int(train.sum())
     ucl = p * (n + 1) * (n - 1) / (n * (n - p)) * float(scipy.stats.f.ppf(1 - m.alpha, p, n - p))
     above = np.where(ok, t2 > ucl, False)
     alarm = np.zeros(len(rows), dtype=bool)
@@ -156,7 +184,7 @@ def novelty(camp: Campaign, rows: list[dict[str, Any]]) -> dict[str, Any]:
             continue  # a missing estimate neither breaks nor extends a run
         run = run + 1 if above[i] else 0
         alarm[i] = run >= m.consecutive
-    return {"t2": t2, "ucl": ucl, "above": above, "alarm": alarm, "train": train, "ok": ok,
+    return {"t2": t2, "ucl": ucl, "trimmed": trimmed, "above": above, "alarm": alarm, "train": train, "ok": ok,
             "coef": coef, "knee": knee, "resid": resid, "cov": cov, "mean": mean, "n_train": n,
             "pred": pred}
 
@@ -223,7 +251,8 @@ def score_campaign(camp: Campaign, folder: Path, write: bool = True) -> dict[str
     scores = {
         "campaign": camp.name,
         "segments": len(rows),
-        "training": {"days": m.training_days, "segments": nov["n_train"], "knee": nov["knee"],
+        "training": {"days": m.training_days, "segments": nov["n_train"], "trimmed": nov["trimmed"],
+                     "knee": nov["knee"],
                      "regression": [[float(c) for c in col] for col in nov["coef"].T]},
         "tracking": tracking,
         "control": {"ucl": float(nov["ucl"]), "alpha": m.alpha, "consecutive": m.consecutive},
@@ -248,6 +277,7 @@ def score_campaign(camp: Campaign, folder: Path, write: bool = True) -> dict[str
 def summary_lines(s: dict[str, Any]) -> list[str]:
     """Human-readable lines of :func:`score_campaign`'s result."""
     lines = [f"{s['campaign']}: {s['segments']} segments, training {s['training']['segments']} "
+             f"({s['training']['trimmed']} outliers trimmed) "
              f"(first {s['training']['days']:g} days), UCL {s['control']['ucl']:.2f} "
              f"(alpha {s['control']['alpha']:g}, {s['control']['consecutive']} in a row)"]
     for t in s["tracking"]:
