@@ -214,6 +214,7 @@ class AxleDetectorArray:
     _count: dict[tuple[int, str, int], int] = field(default_factory=dict)  # (vehicle, detector, wheel)
     _last_detection: dict[str, float] = field(default_factory=dict)  # detector -> time
     _false_until: float | None = None
+    _false_slots: dict[tuple[str, int], list[float]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         _check("timing_jitter", self.jitter, self.jitter >= 0, "must be a standard deviation >= 0 s")
@@ -257,14 +258,20 @@ class AxleDetectorArray:
             return []
         out: list[AxleEvent] = []
         first = self._false_until is None
+        k0, k1 = int(math.floor(t0 / FALSE_SLOT)), int(math.floor(t1 / FALSE_SLOT))
         for det in self.detectors:
-            for k in range(int(math.floor(t0 / FALSE_SLOT)), int(math.floor(t1 / FALSE_SLOT)) + 1):
-                rng = np.random.default_rng([int(self.seed) % 2**32, zlib.crc32(det.id.encode()), 0xFA15E,
-                                             k % 2**32])
-                n = int(rng.poisson(self.false_rate * FALSE_SLOT))
-                for tf in sorted((k + rng.random(n)) * FALSE_SLOT):
+            for k in range(k0, k1 + 1):
+                times = self._false_slots.get((det.id, k))
+                if times is None:  # each slot drawn once (a batch is much shorter than a slot)
+                    rng = np.random.default_rng([int(self.seed) % 2**32, zlib.crc32(det.id.encode()), 0xFA15E,
+                                                 k % 2**32])
+                    n = int(rng.poisson(self.false_rate * FALSE_SLOT))
+                    times = self._false_slots[(det.id, k)] = sorted(float(x) for x in (k + rng.random(n)) * FALSE_SLOT)
+                for tf in times:
                     if (t0 <= tf if first else t0 < tf) and tf <= t1:
-                        out.append(AxleEvent(det.id, "", -1, float(tf), det.x, DetectionKind.FALSE))
+                        out.append(AxleEvent(det.id, "", -1, tf, det.x, DetectionKind.FALSE))
+        for key in [key for key in self._false_slots if key[1] < k0]:
+            del self._false_slots[key]
         return out
 
     def process(self, t: FloatArray, vehicles: Mapping[int, tuple[str, FloatArray]]) -> list[AxleEvent]:
