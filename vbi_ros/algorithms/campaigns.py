@@ -156,8 +156,11 @@ def calibration(out: Path, quick: bool = False) -> dict[str, Any]:
     return scores
 
 
-def traffic(out: Path, quick: bool = False) -> dict[str, Any]:
+def traffic(out: Path, quick: bool = False, detectors: dict[str, Any] | None = None) -> dict[str, Any]:
+    """``detectors``: overrides of the spec's ``axle_detectors`` (e.g. {"miss_probability": 0.05})."""
     spec = _spec("traffic_bwim.yaml")
+    if detectors:
+        spec["axle_detectors"] = {**(spec.get("axle_detectors") or {}), **detectors}
     tr = spec["traffic"]
     duration = 60.0 if quick else float(tr["duration"])
     payload = TruncatedNormal(1.0, float(tr["payload_std"]), 0.6, 1.3) if tr.get("payload_std") else NO_PAYLOAD_VARIATION
@@ -297,10 +300,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("campaign", choices=["calibration", "traffic", "driveby"])
     parser.add_argument("-o", "--output", default="benchmark_results", help="output folder")
     parser.add_argument("--quick", action="store_true", help="a shortened run (smoke test)")
+    parser.add_argument("--miss-probability", type=float, help="traffic: override the detectors' miss probability")
+    parser.add_argument("--false-rate", type=float, help="traffic: override the detectors' false-detection rate [1/s]")
     args = parser.parse_args(argv)
-    fn = {"calibration": calibration, "traffic": traffic, "driveby": driveby}[args.campaign]
     t0 = time.time()
-    scores = fn(Path(args.output), args.quick)
+    if args.campaign == "traffic":
+        over = {k: v for k, v in (("miss_probability", args.miss_probability), ("false_rate", args.false_rate))
+                if v is not None}
+        scores = traffic(Path(args.output), args.quick, over)
+    else:
+        scores = {"calibration": calibration, "driveby": driveby}[args.campaign](Path(args.output), args.quick)
     print(json.dumps(_brief(scores), indent=1))
     _log(f"{args.campaign}: {time.time() - t0:.0f} s")
     return 0
