@@ -25,7 +25,6 @@ from __future__ import annotations
 import sys
 import threading
 import time
-from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -58,7 +57,8 @@ from vbi_ros.nodes.ros_support import (
     ros_session,
     to_rclpy_qos,
 )
-from vbi_ros.bag.timesource import CLOCK_TOPIC, SimTimeline, TimeSource, decode_clock
+from vbi_ros.bag.dating import MessageDating
+from vbi_ros.bag.timesource import CLOCK_TOPIC, TimeSource, decode_clock
 from vbi_ros.bag.topics import TopicFilter
 from vbi_ros.bag.writer import MiB, BagWriter, Compression, Provenance, TopicSpec, WriterOptions
 from vbi_ros.errors import VbiError
@@ -223,25 +223,16 @@ class Recorder:
         self._topic_names: list[str] = []
         self._received: list[int] = []
         self._skipped: set[str] = set()
-        self._mode: TimeSource | None = None
-        if config.time_source == TimeSource.SYSTEM:
-            self._mode = TimeSource.SYSTEM
-        self._clock_ns = 0
-        self._clock_seen = False
-        self._timeline = SimTimeline(max_ticks=TIMELINE_TICKS)
-        # undecided time source: (topic id, source ns, receive ns, bytes)
-        self._pending: deque[tuple[int, int, int, bytes]] = deque()
-        # sim time: published after the last tick known so far: (topic id, source ns, bytes, wall)
-        self._awaiting: list[tuple[int, int, bytes, float]] = []
-        self._pending_dropped = 0
-        self._started = time.monotonic()
         self.error: BagError | None = None
         self.failed = threading.Event()
         self._written = 0
         self._own_name = node.get_name()
         self._own_ns = node.get_namespace()
-        if self._mode is not None:
-            self._set_provenance(self._mode, "time_source parameter")
+        # Which clock dates the messages, and their dating (vbi_ros.bag.dating, no ROS).
+        self.dating = MessageDating(
+            time_source=config.time_source, clock_wait_s=config.clock_wait_s, started=time.monotonic(),
+            on_decide=self._on_decide, on_warn=self.log.warn, max_pending=config.buffer_messages,
+            timeline_ticks=TIMELINE_TICKS, settle_after_s=SETTLE_AFTER_S)
         self._polled_group = PolledGroup()
         poll_sim_time(node)
         f = config.topics
@@ -284,50 +275,21 @@ class Recorder:
             )
         )
 
-    def _decide(self, mode: TimeSource, why: str) -> None:
-        if self._mode is not None:
-            return
-        self._mode = mode
-        if mode == TimeSource.SYSTEM:
+    def _on_decide(self, mode: TimeSource, why: str) -> None:
+        if why == "time_source parameter":
+            pass  # asked for: nothing to report
+        elif mode == TimeSource.SYSTEM:
             self.log.warn(f"log times come from the node clock (system time): {why}")
         else:
             self.log.info(f"log times come from /clock (sim time): {why}")
         self._set_provenance(mode, why)
-        while self._pending:
-            tid, src, recv_ns, data = self._pending.popleft()
-            if mode == TimeSource.SIM:
-                self._put_sim(tid, src, data)
-            else:
-                self.buffer.put((tid, recv_ns, data), len(data), tid)
 
-    def _put_sim(self, tid: int, src: int, data: bytes) -> None:
-        """Queue a message on sim time, or hold it until a later tick tells its time."""
-        stamp = self._timeline.resolve(src) if src > 0 else self._timeline.latest
-        if stamp is None:
-            self._awaiting.append((tid, src, data, time.monotonic()))
-        else:
+    def _put(self, dated: list[tuple[int, int, bytes]]) -> None:
+        for tid, stamp, data in dated:
             self.buffer.put((tid, stamp, data), len(data), tid)
 
-    def _release_awaiting(self, force_before: float | None = None) -> None:
-        """Queue held messages whose time is now known; with ``force_before`` (monotonic s),
-        also those held since before then (``/clock`` stopped or paused): last tick's time."""
-        if not self._awaiting:
-            return
-        keep: list[tuple[int, int, bytes, float]] = []
-        timeline = self._timeline
-        for item in self._awaiting:
-            tid, src, data, held = item
-            stamp = timeline.resolve(src)
-            if stamp is None and force_before is not None and held <= force_before:
-                stamp = timeline.settle(src)
-            if stamp is None:
-                keep.append(item)
-            else:
-                self.buffer.put((tid, stamp, data), len(data), tid)
-        self._awaiting = keep
-
     def _settle_awaiting(self) -> None:
-        self._release_awaiting(time.monotonic() - SETTLE_AFTER_S)
+        self._put(self.dating.settle(time.monotonic()))
 
     def _make_clock_callback(self, holder: list[object]) -> Callable[[bytes, _Info], None]:
         def on_clock(data: bytes, info: _Info) -> None:
@@ -335,41 +297,24 @@ class Recorder:
         return on_clock
 
     def _on_clock_batch(self, items: list[tuple[bytes, _Info]]) -> None:
-        ticked = False
+        ticks = []
         for data, info in items:
             try:
                 ns = decode_clock(data)
             except ValueError:
                 continue
-            src = int(info.get("source_timestamp") or 0)  # type: ignore[call-overload]
-            if src > 0:
-                if self._timeline.add_tick(src, ns):
-                    self._clock_ns = ns
-                    ticked = True
-            else:  # no source timestamp: fall back to the last tick received
-                self._clock_ns = ns
-                ticked = True
-        if not ticked:
-            return
-        self._release_awaiting()
-        if not self._clock_seen:
-            self._clock_seen = True
-            if self._mode is None:
-                self._decide(TimeSource.SIM, "/clock is published")
-            elif self._mode == TimeSource.SYSTEM and self.config.time_source == TimeSource.AUTO:
-                self.log.warn("/clock appeared after recording started on system time; "
-                              "keeping system time for a consistent timeline")
+            ticks.append((int(info.get("source_timestamp") or 0), ns))  # type: ignore[call-overload]
+        self._put(self.dating.ticks(ticks, time.monotonic()))
 
     def _check_clock_wait(self) -> None:
-        if self._mode is None and self.config.time_source == TimeSource.AUTO:
-            if time.monotonic() - self._started < self.config.clock_wait_s:
-                return
+        dating = self.dating
+        now = time.monotonic()
+        if dating.mode is None and dating.time_source == TimeSource.AUTO and now - dating.started >= dating.clock_wait_s:
             publishers = [
                 i for i in self.node.get_publishers_info_by_topic(CLOCK_TOPIC)
                 if not (i.node_name == self._own_name and i.node_namespace == self._own_ns)
-            ]
-            if not publishers:  # a /clock publisher that has not ticked yet: keep waiting
-                self._decide(TimeSource.SYSTEM, f"no /clock publisher within {self.config.clock_wait_s:g} s")
+            ]  # a /clock publisher that has not ticked yet keeps it waiting
+            self._put(dating.check_wait(now, bool(publishers)))
 
     # -- discovery ---------------------------------------------------------------------------
     def _skip(self, topic: str, why: str) -> None:
@@ -492,28 +437,17 @@ class Recorder:
     def _make_callback(
         self, tid: int, holder: list[object], clock: bool = False
     ) -> tuple[Callable[[bytes, _Info], None], Callable[[list[tuple[bytes, _Info]]], None]]:
-        buffer = self.buffer
         received = self._received
         node_clock = system_clock()  # the log time of a recording without /clock
+        dating = self.dating
 
         def on_batch(items: list[tuple[bytes, _Info]]) -> None:
             received[tid] += len(items)
             if clock:
                 self._on_clock_batch(items)
-            mode = self._mode
-            if mode is TimeSource.SYSTEM:
-                now = node_clock.now().nanoseconds
-                for data, _info in items:
-                    buffer.put((tid, now, data), len(data), tid)
-                return
-            for data, info in items:
-                src = int(info.get("source_timestamp") or 0)  # type: ignore[call-overload]
-                if mode is TimeSource.SIM:
-                    self._put_sim(tid, src, data)
-                elif len(self._pending) < self.config.buffer_messages:
-                    self._pending.append((tid, src, node_clock.now().nanoseconds, data))
-                else:
-                    self._pending_dropped += 1
+            sources = [(int(info.get("source_timestamp") or 0), data)  # type: ignore[call-overload]
+                       for data, info in items]
+            self._put(dating.messages(tid, sources, node_clock.now().nanoseconds, time.monotonic()))
 
         def on_message(data: bytes, info: _Info) -> None:
             on_batch(_drain(holder, data, info))
@@ -557,7 +491,7 @@ class Recorder:
     # -- diagnostics ---------------------------------------------------------------------
     def dropped(self) -> int:
         """Messages dropped so far (full buffer, or full pending list before time was known)."""
-        return self.buffer.stats().dropped + self._pending_dropped
+        return self.buffer.stats().dropped + self.dating.pending_dropped
 
     def _publish_diagnostics(self) -> None:
         stats = self.buffer.stats()
@@ -585,12 +519,13 @@ class Recorder:
             "buffer_queued": stats.queued,
             "buffer_high_water": stats.high_water,
             "bytes_written": self.writer.bytes_written,
-            "time_source": self._mode.value if self._mode else "undecided",
+            "time_source": self.dating.mode.value if self.dating.mode else "undecided",
             "file": self.writer.current_path.name,
         }
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         array = DiagnosticArray()
-        stamp_ns = self._clock_ns if self._mode is TimeSource.SIM else self.node.get_clock().now().nanoseconds
+        stamp_ns = (self.dating.clock_ns if self.dating.mode is TimeSource.SIM
+                    else self.node.get_clock().now().nanoseconds)
         array.header.stamp.sec, array.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         array.status = [status]
         self._diag_pub.publish(array)
@@ -609,12 +544,7 @@ class Recorder:
             self.node.destroy_subscription(sub)  # type: ignore[arg-type]
         self._by_topic.clear()
         self._clock_feeds.clear()  # nothing is taken any more
-        if self._mode is None:
-            if self.config.time_source == TimeSource.SIM:
-                self._decide(TimeSource.SYSTEM, "stopped before any /clock message arrived")
-            else:
-                self._decide(TimeSource.SYSTEM, "stopped before /clock was seen")
-        self._release_awaiting(force_before=float("inf"))
+        self._put(self.dating.finish(time.monotonic()))
         self.buffer.close()
         self._thread.join()
         dropped = self.dropped()
