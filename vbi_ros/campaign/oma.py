@@ -175,7 +175,8 @@ def track_modes(diagram: list[Poles], ref_freq: FloatArray, ref_shapes: FloatArr
         if f.size == 0:
             out.append(ModeEstimate(np.nan, np.nan, np.nan, 0))
             continue
-        macs = np.array([mac(sh[:, j], ref_shapes[:, k].astype(complex)) for j in range(f.size)])
+        ref = np.asarray(ref_shapes[:, k], dtype=np.complex128)
+        macs = np.array([mac(np.asarray(sh[:, j], dtype=np.complex128), ref) for j in range(f.size)])
         cand = (np.abs(f - fr) <= band * fr) & (z > 0) & (z < max_damping) & (macs >= min_mac)
         if cand.sum() < min_count:
             out.append(ModeEstimate(np.nan, np.nan, np.nan, int(cand.sum())))

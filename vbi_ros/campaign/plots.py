@@ -88,9 +88,9 @@ def plot_campaign(camp: Campaign, folder: Path, out: Path | None = None) -> list
     ax.semilogy([d for d, a in zip(dates, al) if a], np.maximum(t2[al], 1e-3), "o", mfc="none",
                 color="C3", ms=6, label="alarm")
     ax.axhline(nov["ucl"], color="k", lw=1, label=f"UCL ({nov['ucl']:.1f})")
-    ax.axvline(train_end, color="C2", ls=":", label="end of training")
+    ax.axvline(train_end, color="C2", ls=":", label="end of training")  # type: ignore[arg-type]
     if onset_date is not None:
-        ax.axvline(onset_date, color="C3", ls="--", label="damage onset")
+        ax.axvline(onset_date, color="C3", ls="--", label="damage onset")  # type: ignore[arg-type]
     ax.set_ylabel("T² [-]")
     ax.set_xlabel("date (UTC)")
     ax.legend(fontsize=7, ncol=5, loc="upper left")

@@ -35,6 +35,7 @@ import io
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from datetime import timedelta
 from functools import lru_cache
@@ -333,8 +334,14 @@ def write_segment(folder: Path, index: int, files: dict[str, bytes]) -> None:
     """Write each file atomically; the .npz (or the only file) last, as the completion mark."""
     seg_dir = folder / "segments"
     for suffix in sorted(files, key=lambda s: s == ".npz"):
-        payload = files[suffix]
-        write_atomic(seg_dir / (segment_stem(index) + suffix), lambda p, b=payload: p.write_bytes(b))
+        write_atomic(seg_dir / (segment_stem(index) + suffix), _bytes_writer(files[suffix]))
+
+
+def _bytes_writer(payload: bytes) -> Callable[[Path], None]:
+    def write(path: Path) -> None:
+        path.write_bytes(payload)
+
+    return write
 
 
 def read_segment(path: Path) -> SegmentData:

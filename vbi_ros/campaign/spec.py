@@ -101,10 +101,16 @@ class DamageFields(_Strict):
         return self
 
 
+Direction = Literal["left_to_right", "right_to_left"]
+
+
+def _default_peak_flow() -> dict[Direction, float]:
+    return {"left_to_right": 600.0, "right_to_left": 600.0}
+
+
 class TrafficFields(_Strict):
     enabled: bool = True
-    peak_flow: dict[Literal["left_to_right", "right_to_left"], NonNegative] = Field(
-        default_factory=lambda: {"left_to_right": 600.0, "right_to_left": 600.0})
+    peak_flow: dict[Direction, NonNegative] = Field(default_factory=_default_peak_flow)
     hourly: Annotated[list[NonNegative], Field(min_length=24, max_length=24)] = list(DEFAULT_HOURLY)
     weekday: Annotated[list[NonNegative], Field(min_length=7, max_length=7)] = list(DEFAULT_WEEKDAY)
     class_mix: str = DEFAULT_MIX
