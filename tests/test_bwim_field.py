@@ -110,10 +110,10 @@ def test_grouping_separates_single_and_multiple_presence_perfect_detectors() -> 
 def test_grouping_degrades_gracefully_with_misses_and_false_detections() -> None:
     acc = _accuracy(0.05, 0.02, 5)
     # a vehicle with a missed axle cannot be "exactly" right; those with all crossings must be
-    # measured (seed 5): 61 % of the 80 vehicles exactly right, 46 of the 55 without a miss;
+    # measured (seed 5): 70 % of the 80 vehicles exactly right, 46 of the 55 without a miss;
     # perfect detectors give 100 % (test above): degraded, not broken
     assert acc["complete_found"] >= 0.8 * acc["complete"], acc
-    assert acc["accuracy"] >= 0.55, acc
+    assert acc["accuracy"] >= 0.6, acc
     assert acc["n_false"] > 0 and acc["unexplained"] >= 1
 
 
@@ -122,7 +122,8 @@ def test_lane_detectors_separate_better_with_misses() -> None:
     lanes = _accuracy(0.05, 0.02, 5, lanes=True)
     assert _accuracy(0.0, 0.0, 3, lanes=True)["accuracy"] == 1.0
     assert lanes["accuracy"] > shared["accuracy"], (lanes, shared)
-    assert lanes["complete_found"] >= 0.95 * lanes["complete"], lanes
+    assert lanes["complete_found"] >= 0.95 * lanes["complete"], lanes  # measured 58 of 59
+    assert lanes["accuracy"] >= 0.9, lanes  # measured 94 %: a single miss is recovered as a one-detector axle
 
 
 def test_damaged_npz_gets_the_healthy_model_only(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

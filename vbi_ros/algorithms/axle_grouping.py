@@ -28,9 +28,10 @@ as follows (all decisions from times):
    Anything else is reported as **unexplained** (false detections, vehicles one detector
    missed entirely, axles that could not be separated).
 
-Streaming: a vehicle is released when no further axle can still join it (the data time is
-past its last detection + ``gap_threshold``/v + ``margin``) and every earlier anchor is decided
-(its latest possible partner time, t + d/``min_speed``, has passed). Merged axles (detector dead
+Streaming: a vehicle is released when no further axle can still join it and every detection
+that could be one of its one-detector axles is decided (the data time is past its last
+detection + max(``gap_threshold``/v, d/``min_speed``) + ``margin``), and every earlier anchor is
+decided (its latest possible partner time, t + d/``min_speed``, has passed). Merged axles (detector dead
 time), a missed axle at both detectors and vehicles closer than the gap threshold cannot be
 told apart from timing: they appear as wrong axle counts or merged vehicles, which the
 scoring counts.
@@ -255,7 +256,9 @@ class _Line:
         released: list[GroupedVehicle] = []
         done: set[int] = set()
         for gv, members in sorted(vehicles, key=lambda item: item[0].first_t):
-            if not final and gv.last_t + self.gap_threshold / gv.speed + self.margin > now:
+            # released when no axle can join it any more and every detection that could be one
+            # of its one-detector axles is decided (t + horizon has passed)
+            if not final and gv.last_t + max(self.gap_threshold / gv.speed, self.horizon) + self.margin > now:
                 continue
             self._count += 1
             self._speeds.append(gv.speed)
