@@ -28,12 +28,12 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import vbi_ros.nodes  # noqa: F401 - localhost discovery before rclpy
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.callback_groups import CallbackGroup
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -43,7 +43,6 @@ from vbi_ros.bag.errors import BagError, TypeDefinitionError
 from vbi_ros.bag.msgdef import load_definition
 from vbi_ros.bag.qos import History, Reliability, adapt_request_to_offers
 from vbi_ros.nodes.ros_support import (
-    StopSignal,
     declare_consumer,
     system_clock,
     wall_timer,
@@ -54,17 +53,16 @@ from vbi_ros.nodes.ros_support import (
     declare_str_list,
     from_rclpy_qos,
     import_message_type,
-    ros_session,
     to_rclpy_qos,
 )
 from vbi_ros.bag.dating import MessageDating
 from vbi_ros.bag.timesource import CLOCK_TOPIC, TimeSource, decode_clock
 from vbi_ros.bag.topics import TopicFilter
 from vbi_ros.bag.writer import MiB, BagWriter, Compression, Provenance, TopicSpec, WriterOptions
-from vbi_ros.errors import VbiError
 from vbi_ros.live.heap import release_free_heap
 from vbi_ros.simtime import format_epoch, parse_epoch
 from vbi_ros.nodes.simclock import poll_sim_time
+from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.nodes.polling import PolledGroup, take_all
 
 NODE_NAME = "recorder"
@@ -586,37 +584,36 @@ def _drain(holder: list[object], data: bytes | None, info: _Info | None) -> list
     return items
 
 
+class RecorderNode(Node):
+    """The recorder ROS 2 node: a :class:`Recorder` on a node of its own (the node-module
+    convention of :mod:`vbi_ros.launch.single_process`: ``exit_status``, ``stopped_by``,
+    ``finish``)."""
+
+    def __init__(self, name: str = NODE_NAME, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.recorder = Recorder(self, load_config(self))
+
+    def exit_status(self) -> int | None:
+        """1 once the bag writer has failed (the run cannot be recorded); None while recording."""
+        return 1 if self.recorder.failed.is_set() else None
+
+    def stopped_by(self, signal_name: str | None) -> int:
+        """A signal is the recorder's normal end: the bag is closed by :meth:`finish`."""
+        self.get_logger().info(f"{signal_name or 'a signal'} received, closing the bag")  # type: ignore[no-untyped-call]
+        return 0
+
+    def finish(self) -> int:
+        return self.recorder.finish()
+
+
+def make_node(args: Sequence[str] | None = None, context: Any = None) -> RecorderNode:
+    """Build the node (rclpy initialised by the caller); ``args`` are its own ROS arguments."""
+    return RecorderNode(cli_args=list(args) if args is not None else None, context=context)
+
+
 def main(args: Sequence[str] | None = None) -> int:
-    """Run the recorder until SIGINT/SIGTERM; returns the exit status."""
-    status = 0
-    with ros_session(args if args is not None else sys.argv), StopSignal() as stop:
-        node = Node(NODE_NAME)
-        try:
-            try:
-                recorder = Recorder(node, load_config(node))
-            except VbiError as exc:
-                print(f"{NODE_NAME}: error: {exc}", file=sys.stderr)
-                return 2
-            except KeyboardInterrupt:  # stopped while starting: no bag yet
-                print(f"{NODE_NAME}: stopped by {stop.signal_name or 'SIGINT'} while starting", file=sys.stderr)
-                return 130
-            stop.arm()
-            executor = SingleThreadedExecutor()
-            executor.add_node(node)
-            try:
-                while not stop.event.is_set() and not recorder.failed.is_set():
-                    executor.spin_once(timeout_sec=0.1)
-                    stop.check_parent()  # the launcher was killed: close the bag
-            except KeyboardInterrupt:
-                pass
-            if stop.signal_name:
-                node.get_logger().info(  # type: ignore[no-untyped-call]
-                    f"{stop.signal_name} received, closing the bag")
-            status = recorder.finish()
-            executor.shutdown(timeout_sec=1.0)
-        finally:
-            node.destroy_node()  # type: ignore[no-untyped-call]
-    return status
+    """Run the recorder until SIGINT/SIGTERM (or the death of the launcher); the exit status."""
+    return run_standalone(make_node, args)
 
 
 if __name__ == "__main__":
