@@ -287,6 +287,30 @@ def test_vehicles_due_within_one_batch_each_join_at_their_own_start_time() -> No
         assert joined[name].start_time == start, name  # its motion was not shifted
 
 
+def test_a_vehicle_queued_past_the_end_does_not_shrink_the_batches() -> None:
+    """After stop_at, a vehicle whose start lies beyond the end never joins, and the engine
+    keeps its batch size while it completes the streams."""
+    from vbi_ros.scenario.build import vehicle_entry
+    from vbi_ros.scenario.vehicles import VehicleParameters
+    from pydantic import TypeAdapter
+
+    event, _cat = _event()
+    params = TypeAdapter(VehicleParameters).validate_python(
+        {"name": "too_late", "model": "sprung_mass", "mass": 1000.0, "stiffness": 1.0e6,
+         "motion": {"direction": "left_to_right", "start_x": -5.0, "speed": 20.0}})
+    event.queue(vehicle_entry(params, 2, 25.0), 0.5)
+    event.stop_at(0.45)
+    event.start()
+    sizes, joined = [], []
+    while event.complete_through < 0.45 - 1e-12:
+        t0 = event.t
+        batch = event.advance(200)
+        joined += [r.name for r in batch.joined]
+        sizes.append(round((event.t - t0) / event.dt))
+    assert "too_late" not in joined
+    assert len(sizes) <= 5 and min(sizes[:-1]) >= 100, sizes  # no one-step tail
+
+
 # -- publication windows ---------------------------------------------------------------------
 def test_window_chunker_hands_out_whole_windows_whatever_the_batching() -> None:
     from vbi_ros.live.chunks import WindowChunker

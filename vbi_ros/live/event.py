@@ -223,7 +223,8 @@ class LiveEvent:
         joined = self._join_due()
         if self._queue:  # after the joins: the next vehicle may be due within this batch
             due = math.ceil((self._queue[0].start_time - self.t) / self.dt - 0.5)
-            n = max(1, min(n, due))
+            if due > 0:  # (<= 0 only after the end of the streams, when nobody joins any more)
+                n = min(n, due)
         batch = self.stepper.advance(n)
         departing = self._departing()
         # Sample first: a departing vehicle's last samples belong to this batch.
