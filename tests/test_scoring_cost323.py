@@ -125,3 +125,17 @@ def test_gvw_only_algorithm_and_light_vehicles() -> None:
     assert classes["single_axle"] == classes["group_of_axles"] == classes["axle_of_group"] == NOT_ASSESSED
     assert s["cost323"]["class"] == NOT_ASSESSED
     assert s["statistics_percent"]["gross_weight"]["max_abs"] == pytest.approx(2.0)
+
+
+def test_a_wrong_axle_count_for_every_vehicle_is_class_e_not_unassessed() -> None:
+    truth = [_truck(f"t{k}", 10.0 * k, [50e3, 80e3, 80e3], [0.0, 4.0, 5.3]) for k in range(40)]
+    right = [_res(10.0 * k, 210e3, [50e3, 80e3, 80e3]) for k in range(40)]
+    wrong = [_res(10.0 * k, 210e3, [50e3, 160e3]) for k in range(40)]  # the tandem seen as one axle
+    classes_right = {c["criterion"]: c["class"] for c in score_bwim(right, truth)["cost323"]["criteria"]}
+    scored = score_bwim(wrong, truth)
+    classes_wrong = {c["criterion"]: c["class"] for c in scored["cost323"]["criteria"]}
+    assert classes_right["gross_weight"] == classes_wrong["gross_weight"] == "A(5)"
+    assert classes_right["single_axle"] == classes_right["group_of_axles"] == "A(5)"
+    # every axle of every vehicle is outside every tolerance
+    assert classes_wrong["single_axle"] == classes_wrong["group_of_axles"] == classes_wrong["axle_of_group"] == "E"
+    assert scored["counts"]["wrong_axle_count"] == 40 and scored["cost323"]["class"] == "E"

@@ -200,7 +200,9 @@ def score_bwim(results: Sequence[Mapping[str, Any]], ground_truth: Any, *, inclu
                                                                         Criterion.AXLE_OF_GROUP}
     spurious = [bwim[i] for i in extra]
     pooled[Criterion.GROSS_WEIGHT] += [OUTSIDE] * len(spurious)
-    if not any(math.isfinite(x) for c in WEIGHT_CRITERIA if c != Criterion.GROSS_WEIGHT for x in pooled[c]):
+    # Decided on what the algorithm reported, not on the pooled errors: a wrong axle count for
+    # every vehicle pools nothing but OUTSIDE, and that is class E, not "not assessed".
+    if not any(r.get("axle_loads") for r in bwim):
         for c in WEIGHT_CRITERIA:  # the algorithm gave no axle loads: those criteria are not assessed
             if c != Criterion.GROSS_WEIGHT:
                 pooled[c] = []
