@@ -415,9 +415,11 @@ def main(args: Sequence[str] | None = None) -> int:
                 status = 1
             elif reader.damaged_chunks:
                 # The replay went on past the damage, but it is not the recording: not a success.
+                lost = (f"{reader.skipped_messages} messages" if reader.skipped_messages
+                        else "an unknown number of messages")  # no index said how many
                 node.get_logger().error(  # type: ignore[no-untyped-call]
-                    f"{reader.damaged_chunks} damaged chunk(s) skipped ({reader.skipped_messages} messages "
-                    "not replayed); `vbi-ros bag recover` saves what can be saved")
+                    f"{reader.damaged_chunks} damaged chunk(s) skipped ({lost} not replayed); "
+                    "`vbi-ros bag recover` saves what can be saved")
                 status = 1
             elif stop.event.is_set() and not player.completed and not config.loop:
                 # Stopped before the end of the bag: a replay cut short is not a success.

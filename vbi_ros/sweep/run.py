@@ -47,7 +47,7 @@ from vbi_ros.core.simulate import (
     time_grid,
 )
 from vbi_ros.core.stepper import CoupledStepper, StepBatch
-from vbi_ros.errors import ScenarioError, VbiError
+from vbi_ros.errors import ScenarioError, VbiError, field_error
 from vbi_ros.scenario.budget import check_run
 from vbi_ros.scenario.build import build, build_config
 from vbi_ros.scenario.load import LoadedScenario
@@ -354,9 +354,10 @@ def _bridge_probe(beam: BeamModel, group: GroupName, spec: BridgeSensorGroup) ->
     if hit is not None and hit[0] is beam:
         return hit[1]
     xs = np.array([s.position(beam.length) for s in spec.sensors])
-    if np.any((xs < 0) | (xs > beam.length)):
-        raise ScenarioError(f"sensors.bridge.{group.value}: a sensor lies off the "
-                            f"{beam.length:g} m bridge")
+    for sensor, x in zip(spec.sensors, xs):
+        if not 0.0 <= x <= beam.length:
+            raise field_error(ScenarioError, f"sensors.bridge.{group.value}.{sensor.id}.x", float(x),
+                              f"must lie on the bridge, 0 <= x <= {beam.length:g} m")
     probe = BridgeProbe.build(beam, xs, np.full(xs.size, spec.gauge_length),
                               np.full(xs.size, spec.neutral_axis_distance)).on_free_dofs(beam)
     _PROBES[key] = (beam, probe)
