@@ -108,6 +108,8 @@ WALL_BUDGET_S = 0.02
 GRAPH_PERIOD_S = 1.0
 """Wall seconds between reads of the ROS graph while streaming (new subscribers are paced from
 then on; a read of every topic costs a few milliseconds)."""
+CONFLICT_NOTICE_S = 3.0
+"""Wall seconds a run refused beside another one waits for that run to match its run info."""
 FINISH_WAIT_S = 5.0
 """Wall seconds the node waits at the end for subscribers to take the last messages."""
 INBOX_MAX = 10_000
@@ -163,8 +165,9 @@ class BridgeSolver(Node):
                               "(longer: fewer, cheaper sensor-model calls)", strictly_positive=True)
         epoch_text = declare_str(self, "clock_epoch", "", "date-time of t = 0 ('' = the scenario's clock.epoch)")
         self.run_token = declare_str(self, "run_token", "", "accept only injections for this run ('' = any)")
-        self.discovery_window = declare_float(self, "discovery_window", 1.0,
+        self.discovery_window = declare_float(self, "discovery_window", 2.0,
                                               "wall s to discover the domain before t = 0 (another run?)")
+        self._refused_for_conflict = False
         self.max_vehicles = declare_int(self, "max_vehicles", 100, "most vehicles queued or in the event at once "
                                         "(injections beyond are refused)", minimum=1)
         self.limits = InjectionLimits(
@@ -427,12 +430,12 @@ class BridgeSolver(Node):
     # ------------------------------------------------------------------ graph and gate
     def _refresh_graph(self) -> None:
         now = time.monotonic()
+        if self._started and not self._clock_conflict:
+            self._check_clock_sources()  # every tick (one graph query): a refused newcomer is short-lived
         if self._started and now - self._graph_refreshed < GRAPH_PERIOD_S:
             self._expire_probes(now)
             return
         self._graph_refreshed = now
-        if self._started and not self._clock_conflict:
-            self._check_clock_sources()
         self.tracker.refresh(self.gate.waited)
         self.tracker.forget_absent()
         kinds = self.tracker.kinds()
@@ -481,6 +484,15 @@ class BridgeSolver(Node):
                              if "_UNKNOWN_" not in i.node_name})  # our own, not yet named
         return found
 
+    def _conflict_noticed(self) -> bool:
+        """Whether another clock source's node subscribes to our run info (a solver of the other
+        run: ours and theirs may share a name, so two such subscriptions are needed)."""
+        clocks = {(i.node_namespace, i.node_name)
+                  for i in self.get_publishers_info_by_topic(self.catalogue.clock.topic)}
+        subs = [i for i in self.get_subscriptions_info_by_topic(self.catalogue.ground_truth.run_info.topic)
+                if (i.node_namespace, i.node_name) in clocks]
+        return len(subs) >= 2
+
     def _on_run_info(self, msg: String) -> None:
         text = str(msg.data)[:65_536]
         try:
@@ -506,6 +518,7 @@ class BridgeSolver(Node):
             self.get_logger().error(text)  # type: ignore[no-untyped-call]
             self._last_error = text
             self.exit_status = 2
+            self._refused_for_conflict = True
             self._end_run()
         else:
             self._warn_once("clock-conflict", text)
@@ -937,6 +950,14 @@ class BridgeSolver(Node):
         self._publish_diagnostics()
         deadline = time.monotonic() + (0.0 if self.hurry.is_set() else FINISH_WAIT_S)
         executor = self.executor
+        if self._refused_for_conflict:
+            # Refused beside another run: stay until that run has our (latched) run info, so it
+            # reports the attempt too, whoever of the two discovered the other first.
+            notice = min(deadline, time.monotonic() + CONFLICT_NOTICE_S)
+            while time.monotonic() < notice and not self.hurry.is_set() and not self._conflict_noticed():
+                if executor is None:
+                    break
+                executor.spin_once(timeout_sec=0.05)
         while time.monotonic() < deadline and not self.hurry.is_set():
             waiting = [c for c in self.windows.consumers.values()
                        if c.kind is ConsumerKind.PROBED and c.unconfirmed > 0]
