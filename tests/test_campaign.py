@@ -89,6 +89,9 @@ def test_score_and_plot_cli(quick_folder: tuple[Campaign, Path], capsys: pytest.
     for name in ("frequencies_vs_time", "frequencies_vs_temperature", "control_chart"):
         png = folder / "plots" / f"{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    rrd = folder.parent / "quick.rrd"
+    assert main(["rerun", str(folder), "-o", str(rrd)]) == 0
+    assert "42 campaign segments" in capsys.readouterr().out and rrd.stat().st_size > 1000
 
 
 def _tiny(tmp_path: Path) -> Campaign:

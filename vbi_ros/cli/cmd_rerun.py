@@ -56,7 +56,7 @@ def register(subparsers: Any) -> None:
             "written atomically. Open it with: rerun OUT.rrd"
         ),
     )
-    parser.add_argument("source", metavar="SOURCE", help="simulation result .npz, bag folder or .mcap")
+    parser.add_argument("source", metavar="SOURCE", help="simulation result .npz, bag folder, .mcap, or a campaign folder (vbi-ros campaign)")
     parser.add_argument(
         "-o", "--output", metavar="OUT.rrd", default=None, help="output file (default: SOURCE with .rrd)"
     )
@@ -89,6 +89,13 @@ def run(args: argparse.Namespace) -> int:
     source = Path(args.source)
     _check_positive("--scale", args.scale)
     _check_positive("--fps", args.fps)
+    if source.is_dir() and (source / "campaign.json").is_file():  # a campaign folder
+        from vbi_ros.campaign.rerun_log import convert_campaign
+
+        output = Path(args.output) if args.output else source.parent / f"{source.name}.rrd"
+        n = convert_campaign(source, output)
+        print(f"wrote {output} ({n} campaign segments)")
+        return 0
     bag = _is_bag(source)
     if source.suffix.lower() == ".db3":
         raise VbiError(f"{source}: SQLite bags are not supported (only MCAP bags)")
