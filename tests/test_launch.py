@@ -635,3 +635,21 @@ def test_launch_file_builds_the_graph_with_stub_launch_modules(
     assert list(full) == ["recorder", "traffic", "bridge_solver"]
     assert full["bridge_solver"]["parameters"][0]["duration"] == 3.0
     assert full["recorder"]["parameters"][0]["output"] == str(tmp_path / "bag")
+
+
+def test_single_process_launch_with_a_recorder_writes_the_whole_bag(ros_domain_id: int, tmp_path: Path) -> None:
+    """``--single-process --record``: every node module has a make_node, the recorder included;
+    the bag (read with rosbags) holds what bridge_solver says it published."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    bag = tmp_path / "bag"
+    out = subprocess.run([sys.executable, "-m", "vbi_ros.cli.main", "launch", str(E01), "--duration", "1",
+                          "--rtf", "0", "--record", str(bag), "--single-process"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    published = int(re.search(r"(\d+) messages published", out.stdout + out.stderr).group(1))  # type: ignore[union-attr]
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        solver_topics = [c for c in reader.connections if c.topic.startswith(("/clock", "/bridge/", "/vehicles/",
+                                                                               "/ground_truth/"))]
+        assert sum(c.msgcount for c in solver_topics) == published
