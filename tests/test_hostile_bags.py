@@ -555,10 +555,13 @@ def test_hostile_bag(case: Case, layout: Layout, corpus_dir: tuple[Path, Path],
     rerun = cli("rerun", str(bag), "-o", str(out))
     assert not _outside_opened(rerun, bag), rerun.opened
     if case.info == 0:
-        assert rerun.rc == 0, rerun.err
         assert out.stat().st_size > 0
-        if case.skips:
+        if case.skips:  # written, but incomplete: status 1
+            assert rerun.rc == 1, rerun.err
             assert "vbi-ros rerun: warning:" in rerun.err and "skipped its" in rerun.err, rerun.err
+            assert "the recording is incomplete" in rerun.err.strip().splitlines()[-1], rerun.err
+        else:
+            assert rerun.rc == 0, rerun.err
     else:
         _check_one_line(rerun, "rerun")
         assert not out.exists()

@@ -42,6 +42,7 @@ class ConversionReport:
     scale: float
     force_scale: float
     seconds: float
+    incomplete: int = 0  #: damaged chunks / undecodable topics skipped (bag sources)
 
 
 def register(subparsers: Any) -> None:
@@ -118,6 +119,10 @@ def run(args: argparse.Namespace) -> int:
         f"wrote {report.output} ({report.n_frames} frames, vertical ×{report.scale:.4g}, "
         f"{report.seconds:.2f} s)"
     )
+    if report.incomplete:  # written, but not the whole recording: not a success
+        print(f"vbi-ros rerun: error: {source}: parts of the bag were skipped (warnings above); the "
+              "recording is incomplete - `vbi-ros bag recover` saves what can be saved", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -234,6 +239,7 @@ def convert_bag(
         scale=summary.scales.deflection,
         force_scale=summary.scales.force,
         seconds=time.perf_counter() - start,
+        incomplete=result.damaged,
     )
 
 

@@ -64,6 +64,7 @@ class BagScene:
     vbi_ros_version: str = ""
     n_messages: int = 0
     notes: tuple[str, ...] = field(default=())
+    damaged: int = 0  #: damaged chunks skipped + topics with undecodable messages (0: the whole bag)
 
     @property
     def groups(self) -> tuple[str, ...]:
@@ -222,6 +223,7 @@ def load(path: str | Path, *, sensors: str | Path | None = None, warn: Warn | No
             n_messages += 1
         for topic, count in sorted(undecodable.items()):
             warn(f"{bag}: {count} message(s) on {topic} could not be decoded; skipped")
+        damaged = reader.damaged_chunks + len(undecodable)
 
     beam, notes = _beam(bag, acc[layout.deflection], node_x, scen_length, scen_supports)
     x_range = (float(beam.x[0]), float(beam.x[-1]))
@@ -257,6 +259,7 @@ def load(path: str | Path, *, sensors: str | Path | None = None, warn: Warn | No
         path=bag, beam=beam, vehicles=tuple(vehicles), series=tuple(series),
         vehicle_series=tuple(vehicle_series), sensors=ros_decode.sensor_markers(found),
         scenario_yaml=scenario_yaml, vbi_ros_version=version, n_messages=n_messages, notes=tuple(notes),
+        damaged=damaged,
     )
 
 
