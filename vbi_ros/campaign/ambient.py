@@ -31,8 +31,8 @@ vehicle is on the bridge. With vehicles on it the coupled system differs from th
 the vehicles' masses and suspensions, so the ambient part neglects a relative error of the order
 of the vehicles' share of the modal mass (a 40 t truck on the 58 m / 700 t deck: up to ~6 % of
 the ambient part, during the few seconds it is on the bridge; cars ~0.2 %). Cost: about
-n_modes × n_steps multiply-adds plus the random numbers (~0.3 s per 10-minute segment at
-400 Hz), against ~3 s for the coupled engine with traffic.
+n_modes × n_steps multiply-adds plus n_nodes × n_steps random numbers (0.6–1.2 s per
+10-minute segment at 400 Hz on this project's VM), against ~3 s for the coupled engine with traffic.
 """
 
 from __future__ import annotations

@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import os
 from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,9 @@ from vbi_ros.io.atomic import write_atomic
 
 def _save(fig: Any, path: Path) -> None:
     write_atomic(path, lambda p: fig.savefig(p, dpi=120, format="png"), suffix=".png")
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)  # the temporary file's 0600 would otherwise stay
 
 
 def plot_campaign(camp: Campaign, folder: Path, out: Path | None = None) -> list[Path]:
