@@ -256,3 +256,20 @@ def test_run_algorithm_and_score_accept_a_sweep_dataset(tmp_path: Path) -> None:
     assert main(["score", str(res), str(gt), "-o", str(sc)]) == 0
     counts = json.loads(sc.read_text())["bwim"]["counts"]
     assert counts["matched"] == 3 and counts["missed"] == counts["spurious"] == 0
+
+
+def test_live_algorithm_gets_the_healthy_model_only(tmp_path: Path) -> None:
+    from vbi_ros.errors import VbiError
+    from vbi_ros.launch.graph import graph_for_scenario
+
+    healthy_yaml = SCENARIOS / "bwim_single_truck.yaml"
+    damaged_yaml = tmp_path / "damaged.yaml"
+    damaged_yaml.write_text(healthy_yaml.read_text(encoding="utf-8").replace(
+        "  damping_ratio: 0.03\n", "  damping_ratio: 0.03\n  damage:\n    - {type: global_stiffness_loss, fraction: 0.2}\n"),
+        encoding="utf-8")
+    with pytest.raises(VbiError, match="--algorithm-model"):
+        graph_for_scenario(damaged_yaml, algorithm="bwim")
+    graph = graph_for_scenario(damaged_yaml, algorithm="bwim", algorithm_model=healthy_yaml)
+    params = graph.node("algorithm_runner").parameters
+    assert params["model_scenario"] == str(healthy_yaml.resolve()) and params["scenario"] == str(damaged_yaml.resolve())
+    assert "model_scenario" not in graph_for_scenario(healthy_yaml, algorithm="bwim").node("algorithm_runner").parameters

@@ -64,6 +64,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
                    help="also run a monitoring algorithm live (bwim, driveby, module:Class)")
     p.add_argument("--algorithm-output", default=None, metavar="R.json",
                    help="write the live algorithm's results (with the ground truth) here at the end")
+    p.add_argument("--algorithm-model", default=None, metavar="HEALTHY.yaml",
+                   help="scenario of the healthy bridge model the live algorithm gets (required when the "
+                   "scenario has bridge.damage: an algorithm never gets the simulated, damaged model)")
     p.add_argument("--clock-epoch", default=None, metavar="ISO8601|now",
                    help="wall-clock date of sim time t = 0 in every stamp (default: the scenario's "
                    "clock.epoch, 2026-01-01T00:00:00Z)")
@@ -124,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
         args.scenario, rtf=args.rtf, duration=args.duration, record_bag=args.record,
         rerun=args.rerun, single_process=args.single_process, extra=args.overrides,
         wait_for=args.wait_for, algorithm=args.algorithm, algorithm_output=args.algorithm_output,
-        clock_epoch=args.clock_epoch,
+        clock_epoch=args.clock_epoch, algorithm_model=args.algorithm_model,
     )
     if args.dry_run:
         for spec in graph.nodes:

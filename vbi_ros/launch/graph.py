@@ -316,10 +316,13 @@ class AlgorithmSpec:
         return AlgorithmSpec(value, params)
 
 
-def _algorithm_runner(scenario: Path, spec: AlgorithmSpec, output: Path | None) -> dict[str, ParamValue]:
+def _algorithm_runner(scenario: Path, spec: AlgorithmSpec, output: Path | None,
+                      model: Path | None = None) -> dict[str, ParamValue]:
     import json
 
     params: dict[str, ParamValue] = {"algorithm": spec.name, "scenario": str(scenario)}
+    if model is not None:
+        params["model_scenario"] = str(model)
     if spec.params:
         params["params"] = json.dumps(dict(spec.params), sort_keys=True)
     if output is not None:
@@ -340,6 +343,7 @@ def graph_for_scenario(
     algorithm: str | AlgorithmSpec | None = None,
     algorithm_output: str | Path | None = None,
     clock_epoch: str | None = None,
+    algorithm_model: str | Path | None = None,
 ) -> GraphSpec:
     """The default graph of a scenario: bridge_solver + traffic (+ recorder, + rerun_bridge,
     + algorithm_runner).
@@ -350,6 +354,8 @@ def graph_for_scenario(
     ``serve`` or ``FILE.rrd``) adds the Rerun bridge, ``algorithm`` adds the algorithm runner
     (results to ``algorithm_output``), ``wait_for`` names other nodes whose subscriptions sim
     time t = 0 waits for (the recorder, Rerun bridge and algorithm runner are always waited for),
+    ``algorithm_model`` is the healthy bridge model's scenario the algorithm gets (required
+    by the algorithm runner when the scenario has ``bridge.damage``),
     ``clock_epoch`` overrides the scenario's ``clock.epoch``, and ``extra`` holds
     ``NODE.PARAM=VALUE`` overrides applied last. Paths are made absolute. Raises
     :class:`VbiError` (missing scenario file, bad values).
@@ -378,9 +384,21 @@ def graph_for_scenario(
     if algorithm is not None:
         spec = algorithm if isinstance(algorithm, AlgorithmSpec) else AlgorithmSpec.parse(algorithm)
         out = Path(algorithm_output).expanduser().resolve() if algorithm_output else None
-        params[ALGORITHM_RUNNER] = _algorithm_runner(scenario, spec, out)
-    elif algorithm_output:
-        raise VbiError(f"--algorithm-output {str(algorithm_output)!r}: needs --algorithm")
+        model = Path(algorithm_model).expanduser().resolve() if algorithm_model else None
+        if model is not None and not model.is_file():
+            raise ScenarioError(f"--algorithm-model {str(algorithm_model)!r}: no such file")
+        if model is None:
+            from vbi_ros.scenario.load import load_scenario as _load_scenario
+
+            damage = _load_scenario(scenario).scenario.bridge.damage
+            if damage:
+                raise VbiError(f"--algorithm {spec.name}: the scenario has bridge.damage ({len(damage)} entries); "
+                               "give the healthy model the algorithm may know with --algorithm-model HEALTHY.yaml "
+                               "(an algorithm never gets the simulated, damaged model)")
+        params[ALGORITHM_RUNNER] = _algorithm_runner(scenario, spec, out, model)
+    elif algorithm_output or algorithm_model:
+        raise VbiError(f"--algorithm-output/--algorithm-model {str(algorithm_output or algorithm_model)!r}: "
+                       "needs --algorithm")
     # Sim time t = 0 waits for every consumer of the graph, and for the named nodes.
     waited = [name for name in (RECORDER, RERUN_BRIDGE, ALGORITHM_RUNNER) if name in params]
     waited += [n.strip() for n in wait_for if n.strip() not in waited]

@@ -31,7 +31,7 @@ from std_msgs.msg import String
 
 from vbi_ros.algorithms.decode import MessageDecoder, SampleBatcher, TopicKind, TopicRoute, VehicleItem
 from vbi_ros.sensors.stream import Samples
-from vbi_ros.algorithms.runner import Harness, _beam_from_yaml, context_for, load_algorithm
+from vbi_ros.algorithms.runner import Harness, context_for, healthy_model, load_algorithm
 from vbi_ros.errors import VbiError
 from vbi_ros.io.atomic import write_json_atomic
 from vbi_ros.nodes.standalone import run_standalone
@@ -72,7 +72,10 @@ class AlgorithmRunner(Node):
         poll_sim_time(self)
         algorithm = declare_str(self, "algorithm", "", "bwim | driveby | module:Class")
         params = declare_str(self, "params", "", "algorithm parameters (YAML mapping or file)")
-        scenario = declare_str(self, "scenario", "", "scenario YAML of the bridge model")
+        scenario = declare_str(self, "scenario", "", "scenario YAML of the simulated run (clock epoch; the model "
+                               "when it has no bridge.damage)")
+        model_scenario = declare_str(self, "model_scenario", "", "scenario YAML of the healthy bridge model the "
+                                     "algorithm gets ('' = scenario; required when it has bridge.damage)")
         sensors = declare_str(self, "sensors", "", "topic/sensor catalogue YAML ('' = msgs_config)")
         topic = declare_str(self, "results_topic", RESULTS_TOPIC, "where results are published")
         self.output = declare_str(self, "output", "", "RESULTS.json written at shutdown ('' = none)")
@@ -83,7 +86,7 @@ class AlgorithmRunner(Node):
             raise VbiError("parameter scenario: required (the bridge model's scenario YAML)")
         self.catalogue = load_catalogue(sensors or None)
         scenario_text = Path(scenario).read_text(encoding="utf-8")
-        beam = _beam_from_yaml(scenario_text, scenario)
+        beam = healthy_model(scenario_text, scenario, model_scenario or None)  # never the damaged model
         self.epoch_ns = declare_clock_epoch(self, _scenario_epoch(scenario_text))
         self._scenario = scenario
         self.algorithm_name = algorithm
