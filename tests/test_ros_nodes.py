@@ -247,7 +247,11 @@ def test_markers_follow_their_sim_rate_and_are_thinned_in_wall_time(
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
-    stamps = np.array([stamp_s(m.markers[0].header.stamp) for m in capture.messages])
+    from rclpy.serialization import deserialize_message
+    from visualization_msgs.msg import MarkerArray
+
+    arrays = [deserialize_message(m, MarkerArray) if isinstance(m, bytes) else m for m in capture.messages]
+    stamps = np.array([stamp_s(m.markers[0].header.stamp) for m in arrays])
     assert stamps[0] == 0.0 and np.all(np.diff(stamps) >= 0.1 - 1e-9)
     if max_wall_rate == 0.0:  # every 0.1 s of sim time, 0 ... 20 s
         np.testing.assert_allclose(stamps, np.arange(201) * 0.1, atol=1e-9)
