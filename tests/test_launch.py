@@ -343,7 +343,9 @@ def test_wall_time_limit(ros_domain_id: int) -> None:
 def test_parameters_reach_rclpy(ros_domain_id: int, passing: ParameterPassing) -> None:
     params = {"text": "hello world: #1", "number": 2.5, "count": 7, "flag": True,
               "names": ["x", "y z"], "values": [1.0, 2.5], "numeric_text": "1.0",
-              "nested.rate": 3.0}
+              "nested.rate": 3.0,
+              # run tokens are hex: rcl would read these two as a double and an integer
+              "exponent_text": "272228872e45", "digit_text": "123456789012", "text_list": ["1e5", "7"]}
     graph = _graph(_fixture("echo2", "param_echo", parameters=params))
     result, out, err, _ = _supervise(graph, parameter_passing=passing)
     assert result.status == 0 and result.reason is StopReason.ALL_DONE, err

@@ -19,6 +19,9 @@ DEFAULTS: dict[str, object] = {
     "values": [0.0],
     "numeric_text": "x",
     "nested.rate": 1.0,
+    "exponent_text": "x",
+    "digit_text": "x",
+    "text_list": ["x"],
 }
 
 

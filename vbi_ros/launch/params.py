@@ -38,17 +38,33 @@ class ParameterPassing(Enum):
     ARGUMENTS = "arguments"      #: one ``-p name:=value`` per parameter
 
 
+class _Quoted(str):
+    """A string parameter value, always written double-quoted: rcl's YAML reading infers types
+    more eagerly than YAML 1.1 does (``272228872e45`` is a double to rcl, a string to PyYAML's
+    dumper, which therefore would not quote it)."""
+
+
+class _Dumper(yaml.SafeDumper):
+    pass
+
+
+_Dumper.add_representer(_Quoted, lambda dumper, text: dumper.represent_scalar(
+    "tag:yaml.org,2002:str", str(text), style='"'))
+
+
 def _plain(value: ParamValue) -> Any:
     if isinstance(value, (list, tuple)):
-        return list(value)
+        return [_plain(v) for v in value]
+    if isinstance(value, str):
+        return _Quoted(value)
     return value
 
 
 def params_document(parameters: Mapping[str, ParamValue], key: str = ALL_NODES_KEY) -> str:
     """The ``ros__parameters`` YAML text of one node (no anchors, keys in given order)."""
     body = {name: _plain(value) for name, value in parameters.items()}
-    return str(yaml.safe_dump({key: {"ros__parameters": body}}, sort_keys=False,
-                              default_flow_style=False, allow_unicode=True))
+    return str(yaml.dump({key: {"ros__parameters": body}}, Dumper=_Dumper, sort_keys=False,
+                         default_flow_style=False, allow_unicode=True))
 
 
 def write_params_file(folder: Path, node: NodeSpec) -> Path:
@@ -60,8 +76,8 @@ def write_params_file(folder: Path, node: NodeSpec) -> Path:
 
 def parameter_rule(name: str, value: ParamValue) -> str:
     """``name:=value`` with the value as one-line YAML (rcl parses ``-p`` values as YAML)."""
-    text = yaml.safe_dump(_plain(value), default_flow_style=True, allow_unicode=True,
-                          width=1 << 30).strip()
+    text = yaml.dump(_plain(value), Dumper=_Dumper, default_flow_style=True, allow_unicode=True,
+                     width=1 << 30).strip()
     if text.endswith("\n..."):
         text = text[: -len("\n...")]
     elif text.endswith("..."):
