@@ -972,6 +972,13 @@ class BridgeSolver(Node):
             left = deadline - time.monotonic()
             if left > 0 and pub.get_subscription_count() > 0:
                 pub.wait_for_all_acked(Duration(seconds=left))
+        if self._clock_conflict and not self.exit_status:
+            # Another run streamed on this domain while this one ran: its subscribers and bags
+            # may hold both runs' data. The run went to its end, but it is not a clean one.
+            self.get_logger().error(  # type: ignore[no-untyped-call]
+                f"the run finished beside another clock source ({self._clock_conflict.split(' (')[0]}); "
+                "its data may be mixed with that run's")
+            self.exit_status = 1
         return self.exit_status
 
 
