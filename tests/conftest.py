@@ -23,13 +23,16 @@ import pytest
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO_ROOT / "scenarios"
 
-_domain_ids = itertools.count(100 + (os.getpid() % 50) * 2)
+# Domain IDs 1-101: the range whose DDS ports stay below Linux's ephemeral ports (higher IDs
+# can collide with them and lose discovery); the start depends on the pid so that two runs at
+# once are unlikely to share one.
+_domain_ids = itertools.count(os.getpid() % 101)
 
 
 @pytest.fixture
 def ros_domain_id(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
     """A ROS_DOMAIN_ID of its own for each test that starts ROS 2 nodes."""
-    domain = next(_domain_ids) % 230
+    domain = 1 + next(_domain_ids) % 101
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     yield domain
