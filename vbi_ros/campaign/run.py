@@ -134,43 +134,10 @@ def _run_local(camp: Campaign, todo: list[int], workers: int, sink: Callable[[Se
 
 
 def _run_dask(camp: Campaign, todo: list[int], address: str, sink: Callable[[SegmentOutcome], None]) -> int:
-    try:
-        from distributed import Client, as_completed
-    except ImportError:
-        raise CampaignError("--scheduler needs Dask: pip install 'dask[distributed]'") from None
-    try:
-        client = Client(address, set_as_default=False, timeout="20s")  # type: ignore[no-untyped-call]
-    except (OSError, TimeoutError) as exc:
-        raise CampaignError(f"--scheduler {address}: cannot connect ({exc})") from None
-    with client:
-        nthreads = sum(client.nthreads().values()) or 1  # type: ignore[no-untyped-call]
-        remote = client.scatter(camp, broadcast=True)  # type: ignore[no-untyped-call]
-        key = camp.fingerprint()[:12]
-        it = iter(todo)
-        window = max(8, nthreads * IN_FLIGHT_PER_WORKER)
+    from vbi_ros.sweep.dask_pool import run_on_dask
 
-        def submit(i: int) -> Any:
-            return client.submit(execute_segment, remote, i, pure=False,
-                                 key=f"vbi-campaign-{key}-{i}-{time.time_ns()}")
-
-        first = []
-        for i in it:
-            first.append(submit(i))
-            if len(first) >= window:
-                break
-        queue = as_completed(first, loop=client.loop)  # type: ignore[no-untyped-call]
-        try:
-            for fut in queue:
-                outcome = fut.result()
-                fut.release()
-                sink(outcome)
-                nxt = next(it, None)
-                if nxt is not None:
-                    queue.add(submit(nxt))  # type: ignore[no-untyped-call]
-        except BaseException:
-            client.cancel(list(queue.futures))  # type: ignore[no-untyped-call]
-            raise
-    return nthreads
+    return run_on_dask(camp, execute_segment, todo, address, sink,
+                       key_prefix=f"vbi-campaign-{camp.fingerprint()[:12]}", error=CampaignError)
 
 
 def prepare_folder(camp: Campaign, folder: Path) -> None:

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from vbi_ros.sweep import dataset
+from vbi_ros.sweep.dask_pool import IN_FLIGHT_PER_WORKER
 from vbi_ros.sweep.resolve import resolve_run, run_count, validate_run
 from vbi_ros.sweep.run import (
     RunOutcome,
@@ -36,7 +37,6 @@ from vbi_ros.sweep.spec import Sweep, SweepError
 BLAS_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
             "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS",
             "NUMBA_NUM_THREADS")
-IN_FLIGHT_PER_WORKER = 4
 
 
 class ExecutorKind(str, Enum):
@@ -140,43 +140,10 @@ def _run_local(sweep: Sweep, todo: list[int], workers: int,
 def _run_dask(sweep: Sweep, todo: list[int], address: str,
               sink: Callable[[RunOutcome], None]) -> int:
     """Run on an existing Dask scheduler; returns its worker thread count."""
-    try:
-        from distributed import Client, as_completed
-    except ImportError:
-        raise SweepError("--scheduler needs Dask: pip install 'dask[distributed]'") from None
-    try:
-        client = Client(address, set_as_default=False, timeout="20s")  # type: ignore[no-untyped-call]
-    except (OSError, TimeoutError) as exc:
-        raise SweepError(f"--scheduler {address}: cannot connect ({exc})") from None
-    with client:
-        nthreads = sum(client.nthreads().values()) or 1  # type: ignore[no-untyped-call]
-        remote = client.scatter(sweep, broadcast=True)  # type: ignore[no-untyped-call]
-        key = sweep.fingerprint()[:12]
-        it = iter(todo)
-        window = max(8, nthreads * IN_FLIGHT_PER_WORKER)
+    from vbi_ros.sweep.dask_pool import run_on_dask
 
-        def submit(i: int) -> Any:
-            return client.submit(execute_run, remote, i, pure=False,
-                                 key=f"vbi-sweep-{key}-{i}-{time.time_ns()}")
-
-        first = []
-        for i in it:
-            first.append(submit(i))
-            if len(first) >= window:
-                break
-        queue = as_completed(first, loop=client.loop)  # type: ignore[no-untyped-call]
-        try:
-            for fut in queue:
-                outcome = fut.result()
-                fut.release()
-                sink(outcome)
-                nxt = next(it, None)
-                if nxt is not None:
-                    queue.add(submit(nxt))  # type: ignore[no-untyped-call]
-        except BaseException:
-            client.cancel(list(queue.futures))  # type: ignore[no-untyped-call]
-            raise
-    return nthreads
+    return run_on_dask(sweep, execute_run, todo, address, sink,
+                       key_prefix=f"vbi-sweep-{sweep.fingerprint()[:12]}", error=SweepError)
 
 
 # ---------------------------------------------------------------------------- driver
