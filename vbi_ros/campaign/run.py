@@ -14,11 +14,9 @@ leaves only complete segments, and since every segment's random streams derive f
 from __future__ import annotations
 
 import json
-import multiprocessing
 import sys
 import time
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,7 +25,8 @@ from vbi_ros.campaign.segment import encode, read_truth, segment_stem, simulate_
 from vbi_ros.campaign.spec import Campaign, CampaignError
 from vbi_ros.errors import VbiError
 from vbi_ros.io.atomic import write_json_atomic
-from vbi_ros.sweep.executors import IN_FLIGHT_PER_WORKER, ExecutorKind, blas_one_thread_env, default_workers
+from vbi_ros.sweep.executors import ExecutorKind, default_workers
+from vbi_ros.sweep.pools import run_on_dask, run_on_local_pool
 from vbi_ros.sweep.run import pin_blas
 
 MANIFEST = "campaign.json"
@@ -93,49 +92,11 @@ def complete_segments(camp: Campaign, folder: Path) -> set[int]:
     return done
 
 
-_WORKER: Campaign | None = None
-
-
-def _init_worker(camp: Campaign) -> None:
-    global _WORKER
-    _WORKER = camp
-    pin_blas()
-
-
-def _task(index: int) -> SegmentOutcome:
-    assert _WORKER is not None
-    return execute_segment(_WORKER, index)
-
-
 def _run_local(camp: Campaign, todo: list[int], workers: int, sink: Callable[[SegmentOutcome], None]) -> None:
-    ctx = multiprocessing.get_context("spawn")
-    with blas_one_thread_env(), ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                                    initializer=_init_worker, initargs=(camp,)) as pool:
-        it = iter(todo)
-        window = workers * IN_FLIGHT_PER_WORKER
-        pending: set[Future[SegmentOutcome]] = set()
-        try:
-            for i in it:
-                pending.add(pool.submit(_task, i))
-                if len(pending) >= window:
-                    break
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for f in done:
-                    sink(f.result())
-                for i in it:
-                    pending.add(pool.submit(_task, i))
-                    if len(pending) >= window:
-                        break
-        except BaseException:
-            for f in pending:
-                f.cancel()
-            raise
+    run_on_local_pool(camp, execute_segment, todo, workers, sink)
 
 
 def _run_dask(camp: Campaign, todo: list[int], address: str, sink: Callable[[SegmentOutcome], None]) -> int:
-    from vbi_ros.sweep.dask_pool import run_on_dask
-
     return run_on_dask(camp, execute_segment, todo, address, sink,
                        key_prefix=f"vbi-campaign-{camp.fingerprint()[:12]}", error=CampaignError)
 

@@ -8,20 +8,17 @@ folder needs to exist only where the driver runs, and the local and Dask dataset
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import sys
 import time
-from collections.abc import Callable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
 from typing import Any
 
 from vbi_ros.sweep import dataset
-from vbi_ros.sweep.dask_pool import IN_FLIGHT_PER_WORKER
+from vbi_ros.sweep.pools import run_on_dask, run_on_local_pool
 from vbi_ros.sweep.resolve import resolve_run, run_count, validate_run
 from vbi_ros.sweep.run import (
     RunOutcome,
@@ -30,13 +27,8 @@ from vbi_ros.sweep.run import (
     check_run_budget,
     execute_run,
     output_plan,
-    pin_blas,
 )
 from vbi_ros.sweep.spec import Sweep, SweepError
-
-BLAS_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-            "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS",
-            "NUMBA_NUM_THREADS")
 
 
 class ExecutorKind(str, Enum):
@@ -72,37 +64,7 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
-@contextmanager
-def blas_one_thread_env() -> Iterator[None]:
-    """Set the BLAS/OpenMP thread-count variables to 1 while worker processes start
-    (restored afterwards), so each worker's libraries come up single-threaded."""
-    saved = {k: os.environ.get(k) for k in BLAS_ENV}
-    os.environ.update({k: "1" for k in BLAS_ENV})
-    try:
-        yield
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-
-
 # ---------------------------------------------------------------------------- local pool
-_WORKER_SWEEP: Sweep | None = None
-
-
-def _init_worker(sweep: Sweep) -> None:
-    global _WORKER_SWEEP
-    _WORKER_SWEEP = sweep
-    pin_blas()
-
-
-def _local_task(index: int) -> RunOutcome:
-    assert _WORKER_SWEEP is not None
-    return execute_run(_WORKER_SWEEP, index)
-
-
 def _run_serial(sweep: Sweep, todo: list[int], sink: Callable[[RunOutcome], None]) -> None:
     for i in todo:
         sink(execute_run(sweep, i))
@@ -110,38 +72,13 @@ def _run_serial(sweep: Sweep, todo: list[int], sink: Callable[[RunOutcome], None
 
 def _run_local(sweep: Sweep, todo: list[int], workers: int,
                sink: Callable[[RunOutcome], None]) -> None:
-    ctx = multiprocessing.get_context("spawn")
-    with blas_one_thread_env(), ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                                    initializer=_init_worker,
-                                                    initargs=(sweep,)) as pool:
-        pending: set[Future[RunOutcome]] = set()
-        it = iter(todo)
-        window = workers * IN_FLIGHT_PER_WORKER
-        try:
-            for i in it:
-                pending.add(pool.submit(_local_task, i))
-                if len(pending) >= window:
-                    break
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for f in done:
-                    sink(f.result())
-                for i in it:
-                    pending.add(pool.submit(_local_task, i))
-                    if len(pending) >= window:
-                        break
-        except BaseException:
-            for f in pending:
-                f.cancel()
-            raise
+    run_on_local_pool(sweep, execute_run, todo, workers, sink)
 
 
 # ---------------------------------------------------------------------------- dask
 def _run_dask(sweep: Sweep, todo: list[int], address: str,
               sink: Callable[[RunOutcome], None]) -> int:
     """Run on an existing Dask scheduler; returns its worker thread count."""
-    from vbi_ros.sweep.dask_pool import run_on_dask
-
     return run_on_dask(sweep, execute_run, todo, address, sink,
                        key_prefix=f"vbi-sweep-{sweep.fingerprint()[:12]}", error=SweepError)
 
