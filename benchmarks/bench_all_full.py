@@ -148,7 +148,7 @@ def memory_line(seconds: float) -> Line:
                 f"without releasing it: {growth:+.1f} MB; met = growth < 1 %")
 
 
-def rows(quick: bool = True, node_duration: float = 30.0, sweep_runs: int = 1000,
+def rows(quick: bool = True, sweep_runs: int = 1000,
          stream_seconds: float = 600.0) -> list[Line]:
     """All rows (the node row is bench_all.py's own)."""
     pin_blas()
