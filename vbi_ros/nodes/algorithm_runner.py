@@ -29,24 +29,25 @@ from typing import Any
 
 import vbi_ros.nodes  # noqa: F401  (loopback DDS discovery by default)
 
+# isort: split
 import yaml
 from rclpy.node import Node
 from std_msgs.msg import String
 
 from vbi_ros.algorithms.base import Requirement
 from vbi_ros.algorithms.decode import MessageDecoder, SampleBatcher, TopicKind, TopicRoute, VehicleItem
-from vbi_ros.sensors.stream import Samples
 from vbi_ros.algorithms.runner import Harness, context_for, healthy_model, load_algorithm
 from vbi_ros.errors import VbiError
 from vbi_ros.io.atomic import write_json_atomic
-from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.nodes.qos import profile
-from vbi_ros.nodes.simclock import poll_sim_time
 from vbi_ros.nodes.ros_support import declare_clock_epoch, declare_float, declare_str, import_message_type, wall_timer
+from vbi_ros.nodes.simclock import poll_sim_time
+from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.scenario import load_scenario
 from vbi_ros.scenario.build import vehicle_entry
 from vbi_ros.sensors.axle_detectors import AxleDetection, AxleEvent
 from vbi_ros.sensors.catalogue import load_catalogue
+from vbi_ros.sensors.stream import Samples
 
 NODE_NAME = "algorithm_runner"
 LATE_START_S = 0.1
@@ -117,7 +118,8 @@ class AlgorithmRunner(Node):
                  TopicKind.BRIDGE_IMU: "sensor_msgs/msg/Imu", TopicKind.AXLE_EVENTS: "std_msgs/msg/String",
                  TopicKind.AXLE_TRUTH: "std_msgs/msg/String",
                  TopicKind.VEHICLE_LIST: "std_msgs/msg/String"}
-        qos = {TopicKind.AXLE_EVENTS: cat.bridge.axle_detectors.qos, TopicKind.AXLE_TRUTH: cat.ground_truth.axle_detections.qos,
+        qos = {TopicKind.AXLE_EVENTS: cat.bridge.axle_detectors.qos,
+               TopicKind.AXLE_TRUTH: cat.ground_truth.axle_detections.qos,
                TopicKind.VEHICLE_LIST: cat.ground_truth.vehicles_list.qos}
         for name, route in static:
             self._subscribe(name, types[route.kind], route, qos.get(route.kind, "sensor_stream"))
@@ -192,7 +194,8 @@ class AlgorithmRunner(Node):
         the algorithm is streamed (its ``requires`` and ``uses``; all if it declares neither):
         a vehicle topic followed holds the joins of later vehicles until it is subscribed."""
         v = self.catalogue.vehicles
-        imu_type = "sensor_msgs/msg/Imu" if v.imu.type == "sensor_msgs/msg/Imu" else "trajectory_msgs/msg/JointTrajectory"
+        imu_type = ("sensor_msgs/msg/Imu" if v.imu.type == "sensor_msgs/msg/Imu"
+                    else "trajectory_msgs/msg/JointTrajectory")
         topics = self.decoder.vehicle_topics(name)
         wanted = self.harness.streamed
         for kind, type_name, qos, requirement in (

@@ -48,6 +48,7 @@ from typing import Any
 
 import vbi_ros.nodes  # noqa: F401  (loopback DDS discovery by default)
 
+# isort: split
 import numpy as np
 import rerun as rr
 from rclpy.node import Node
@@ -57,10 +58,10 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from vbi_ros.errors import ParameterError, VbiError
-from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.nodes.qos import profile
-from vbi_ros.nodes.simclock import poll_sim_time
 from vbi_ros.nodes.ros_support import declare_clock_epoch, declare_float, declare_int, declare_str
+from vbi_ros.nodes.simclock import poll_sim_time
+from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.sensors.catalogue import load_catalogue
 from vbi_ros.viz import rerun_log, ros_decode, scene
 from vbi_ros.viz.blueprint import build_blueprint

@@ -19,12 +19,13 @@ from typing import Any
 
 import vbi_ros.nodes  # noqa: F401 - sets ROS_AUTOMATIC_DISCOVERY_RANGE before rclpy loads
 
+# isort: split
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-from rclpy.duration import Duration
-from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
+from rclpy.duration import Duration
+from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
@@ -37,7 +38,6 @@ from rclpy.qos import (
 from rclpy.signals import SignalHandlerOptions
 
 from vbi_ros.bag.errors import BagError
-from vbi_ros.errors import ParameterError
 from vbi_ros.bag.qos import (
     INFINITE_NS,
     Durability,
@@ -46,6 +46,7 @@ from vbi_ros.bag.qos import (
     QosProfile,
     Reliability,
 )
+from vbi_ros.errors import ParameterError
 
 _HISTORY = {
     HistoryPolicy.SYSTEM_DEFAULT: History.SYSTEM_DEFAULT,

@@ -16,6 +16,7 @@ from typing import Protocol
 
 import vbi_ros.nodes  # noqa: F401 - localhost discovery before rclpy
 
+# isort: split
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node

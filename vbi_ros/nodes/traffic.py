@@ -23,17 +23,18 @@ from typing import Any
 
 import vbi_ros.nodes  # noqa: F401  (loopback DDS discovery by default)
 
+# isort: split
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
 from vbi_ros.bag.timesource import decode_clock
 from vbi_ros.errors import ScenarioError, VbiError
-from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.nodes.polling import PolledGroup, take_all
 from vbi_ros.nodes.qos import profile
-from vbi_ros.nodes.simclock import poll_sim_time
 from vbi_ros.nodes.ros_support import declare_clock_epoch, declare_float, declare_int, declare_str, wall_timer
+from vbi_ros.nodes.simclock import poll_sim_time
+from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.scenario import load_scenario
 from vbi_ros.sensors.catalogue import load_catalogue
 from vbi_ros.traffic.catalogue import load_catalogue as load_vehicles
