@@ -16,12 +16,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-from vbi_ros.core import iterative
 from vbi_ros.core.beam import BeamSpec, build_beam, simply_supported
 from vbi_ros.core.iterative import (
     ConvergenceCriterion,
     IterationReport,
     IterativeProcedure,
+    integrator,
     simulate_iterative,
 )
 from vbi_ros.core.motion import Direction, constant_speed
@@ -191,7 +191,7 @@ def test_result_has_every_field_of_simulate() -> None:
 def test_banded_path_for_large_beams_agrees(monkeypatch: pytest.MonkeyPatch,
                                             procedure: IterativeProcedure) -> None:
     config, ref = coupled("damping")
-    monkeypatch.setattr(iterative, "DENSE_STATE_MAX_DOFS", 0)
+    monkeypatch.setattr(integrator, "DENSE_STATE_MAX_DOFS", 0)  # read when a subsystem is built
     result, _ = simulate_iterative(config, procedure, TOL)
     assert_agrees(result, ref)
 
