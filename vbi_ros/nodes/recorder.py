@@ -7,15 +7,22 @@ every subscription (the subscriptions are kept out of the executor's wait set): 
 its wait set over all subscriptions and their QoS event handlers at every wake-up, which costs
 far more than taking a message, so a Python recorder woken per message tops out early
 (``poll_period := 0`` gives that event-driven mode back). The bytes are stamped with the log
-time and handed to a bounded buffer; a writer thread writes the bag. A full buffer drops (and counts) messages
-instead of blocking. Drops, rates and the writer's state go to ``/diagnostics`` about once a
-second, and the totals are logged at the end.
+time and handed to a bounded buffer; a writer thread writes the bag. A full buffer drops (and
+counts) messages instead of blocking. Drops, rates and the writer's state go to
+``/diagnostics`` about once a second, and the totals are logged at the end.
 
 Log time is the simulation time in effect when the message was *published*: the last
 ``/clock`` tick published before it, found from the DDS source timestamps
 (:class:`~vbi_ros.bag.timesource.SimTimeline`), so it does not depend on how late or in which
-order the callbacks run (``time_source: auto|sim``); or the node clock when no ``/clock`` arrives within ``clock_wait`` s (``auto``) or when asked
-(``system``); the choice is stored in the bag. SIGINT/SIGTERM finalise the bag.
+order the callbacks run (``time_source: auto|sim``); or the node clock when no ``/clock``
+arrives within ``clock_wait`` s (``auto``) or when asked (``system``); the choice is stored in
+the bag. SIGINT/SIGTERM finalise the bag.
+
+This module is the ROS side only: the rules live in :mod:`vbi_ros.bag` without rclpy and are
+tested in-process: parameter validation (:mod:`~vbi_ros.bag.recorder_config`), topic
+bookkeeping and orphan retirement (:mod:`~vbi_ros.bag.recorded_topics`), dating
+(:mod:`~vbi_ros.bag.dating`), the writer thread (:mod:`~vbi_ros.bag.writer_loop`) and the
+diagnostics and totals (:mod:`~vbi_ros.bag.recorder_report`).
 
 Run: ``python -m vbi_ros.nodes.recorder --ros-args -p output:=my_bag`` or ``vbi-ros record``.
 """
@@ -26,11 +33,12 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
-from pathlib import Path
+from dataclasses import replace
 from typing import Any
 
 import vbi_ros.nodes  # noqa: F401 - localhost discovery before rclpy
+
+# isort: split
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.callback_groups import CallbackGroup
@@ -39,32 +47,53 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from vbi_ros.bag.buffer import BoundedBuffer
+from vbi_ros.bag.dating import MessageDating
 from vbi_ros.bag.errors import BagError, TypeDefinitionError
 from vbi_ros.bag.msgdef import load_definition
 from vbi_ros.bag.qos import History, Reliability, adapt_request_to_offers
+from vbi_ros.bag.recorded_topics import RecordedTopics, foreign
+from vbi_ros.bag.recorder_config import (
+    RecorderConfig,
+    RecorderParameters,
+    build_config,
+    default_bag_name,
+    parse_choice,
+)
+from vbi_ros.bag.recorder_report import (
+    Level,
+    ReceiveRate,
+    RecorderCounts,
+    closed_line,
+    diagnostic_status,
+    dropped_line,
+    dropped_per_topic,
+    totals_metadata,
+)
+from vbi_ros.bag.timesource import CLOCK_TOPIC, TimeSource, decode_clock
+from vbi_ros.bag.writer import BagWriter, Compression, MiB, Provenance, TopicSpec
+from vbi_ros.bag.writer_loop import Item, WriterLoop
+from vbi_ros.live.heap import release_free_heap
+from vbi_ros.nodes.polling import PolledGroup, take_all
 from vbi_ros.nodes.ros_support import (
-    declare_consumer,
-    destroy_entity,
-    system_clock,
-    wall_timer,
     declare_bool,
+    declare_consumer,
     declare_float,
     declare_int,
     declare_str,
     declare_str_list,
+    destroy_entity,
     from_rclpy_qos,
     import_message_type,
+    system_clock,
     to_rclpy_qos,
+    wall_timer,
 )
-from vbi_ros.bag.dating import MessageDating
-from vbi_ros.bag.timesource import CLOCK_TOPIC, TimeSource, decode_clock
-from vbi_ros.bag.topics import TopicFilter
-from vbi_ros.bag.writer import MiB, BagWriter, Compression, Provenance, TopicSpec, WriterOptions
-from vbi_ros.live.heap import release_free_heap
-from vbi_ros.simtime import format_epoch, parse_epoch
 from vbi_ros.nodes.simclock import poll_sim_time
 from vbi_ros.nodes.standalone import run_standalone
-from vbi_ros.nodes.polling import PolledGroup, take_all
+from vbi_ros.simtime import format_epoch
+
+__all__ = ["NODE_NAME", "Recorder", "RecorderConfig", "RecorderNode", "default_bag_name", "load_config",
+           "main", "make_node"]  # RecorderConfig and default_bag_name live in vbi_ros.bag.recorder_config
 
 NODE_NAME = "recorder"
 DRAIN_MAX = 1000
@@ -86,50 +115,21 @@ SETTLE_AFTER_S = 0.25
 """A message still waiting for a later /clock tick after this long (wall) gets the last tick."""
 
 _Info = dict[str, object]
-
-
-@dataclass(frozen=True)
-class RecorderConfig:
-    """Validated recorder parameters."""
-
-    output: Path
-    topics: TopicFilter
-    writer: WriterOptions
-    time_source: TimeSource
-    clock_wait_s: float
-    buffer_messages: int
-    buffer_bytes: int
-    scenario: Path | None
-    discovery_period_s: float
-    diagnostics_period_s: float
-    flush_period_s: float
-    queue_depth: int
-    poll_period_s: float
-    clock_epoch_ns: int | None = None
-
-
-def default_bag_name() -> str:
-    """rosbag2's default name, ``rosbag2_YYYY_MM_DD-HH_MM_SS`` (only the name uses wall time)."""
-    return time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
-
-
-def _enum(cls: type[Compression] | type[TimeSource], name: str, value: str) -> object:
-    try:
-        return cls(value.strip().lower())
-    except ValueError:
-        allowed = ", ".join(m.value for m in cls)
-        raise BagError(f"parameter {name} = {value!r}: one of {allowed}") from None
+_Batch = Callable[[list[tuple[bytes, _Info]]], None]
+"""A subscription's handler of the messages taken from it (bytes, message info)."""
+_LEVELS = {Level.OK: DiagnosticStatus.OK, Level.WARN: DiagnosticStatus.WARN, Level.ERROR: DiagnosticStatus.ERROR}
 
 
 def load_config(node: Node) -> RecorderConfig:
-    """Declare every parameter with its type and validate it."""
+    """Declare every parameter with its type and validate it (the rules:
+    :mod:`vbi_ros.bag.recorder_config`)."""
     output = declare_str(node, "output", "", "bag folder to create (default rosbag2_<date>)")
     topics = declare_str_list(node, "topics", "topic names to record")
     regex = declare_str(node, "regex", "", "record topics matching this regular expression")
     exclude = declare_str_list(node, "exclude_topics", "topic names not to record")
     exclude_regex = declare_str(node, "exclude_regex", "", "do not record topics matching this")
     include_hidden = declare_bool(node, "include_hidden", False, "also record hidden topics")
-    compression = _enum(
+    compression = parse_choice(
         Compression, "compression",
         declare_str(node, "compression", "zstd", "chunk compression: zstd, lz4 or none"),
     )
@@ -140,7 +140,7 @@ def load_config(node: Node) -> RecorderConfig:
     )
     min_free = declare_int(node, "min_free_space", 64 * MiB, "refuse/stop below this free space")
     fsync = declare_bool(node, "fsync", True, "fsync the bag at every periodic flush")
-    time_source = _enum(
+    time_source = parse_choice(
         TimeSource, "time_source",
         declare_str(node, "time_source", "auto", "log time: auto, sim (/clock) or system"),
     )
@@ -157,40 +157,31 @@ def load_config(node: Node) -> RecorderConfig:
     poll_period = declare_float(node, "poll_period", 0.01,
                                 "take all queued messages this often, s (0: a callback per arrival)")
     epoch = declare_str(node, "clock_epoch", "", "date-time of sim time t = 0, stored in the bag")
-    epoch_ns = parse_epoch(epoch, "parameter clock_epoch") if epoch else None
-    if not 0.0 <= poll_period <= 0.1:
-        raise BagError(f"parameter poll_period = {poll_period!r}: must be between 0 and 0.1 s")
-    options = WriterOptions(
-        compression=compression,  # type: ignore[arg-type]
+    return build_config(RecorderParameters(
+        output=output,
+        topics=tuple(topics),
+        regex=regex,
+        exclude_topics=tuple(exclude),
+        exclude_regex=exclude_regex,
+        include_hidden=include_hidden,
+        compression=compression,
         chunk_size=chunk_size,
-        max_file_size=max_bag_size,
-        max_file_duration_ns=int(round(max_bag_duration * 1e9)),
-        min_free_bytes=min_free,
+        max_bag_size=max_bag_size,
+        max_bag_duration_s=max_bag_duration,
+        min_free_space=min_free,
         fsync=fsync,
-    )
-    options.validate()
-    scenario_path = Path(scenario) if scenario else None
-    if scenario_path is not None and not scenario_path.is_file():
-        raise BagError(f"parameter scenario = {scenario!r}: no such file")
-    return RecorderConfig(
-        output=Path(output) if output else Path(default_bag_name()),
-        topics=TopicFilter.build(topics, regex, exclude, exclude_regex, include_hidden),
-        writer=options,
-        time_source=time_source,  # type: ignore[arg-type]
+        time_source=time_source,
         clock_wait_s=clock_wait,
         buffer_messages=buffer_messages,
         buffer_bytes=buffer_bytes,
-        scenario=scenario_path,
+        scenario=scenario,
         discovery_period_s=discovery,
         diagnostics_period_s=diagnostics,
         flush_period_s=flush,
         queue_depth=depth,
         poll_period_s=poll_period,
-        clock_epoch_ns=epoch_ns,
-    )
-
-
-_Item = tuple[int, int, bytes] | TopicSpec | Provenance
+        clock_epoch=epoch,
+    ))
 
 
 class Recorder:
@@ -212,19 +203,14 @@ class Recorder:
                               "clock_epoch_ns": str(config.clock_epoch_ns)}
                              if config.clock_epoch_ns is not None else {})
         self.writer = BagWriter(config.output, config.writer)  # raises before anything starts
-        self.buffer: BoundedBuffer[_Item] = BoundedBuffer(config.buffer_messages, config.buffer_bytes)
-        self._topic_ids: dict[str, int] = {}
-        # Recorded topic -> (subscription, its batch handler, monotonic creation time); topics
-        # whose publishers have all gone (a departed vehicle) are unsubscribed ("dormant") and
-        # subscribed again, under the same bag topic, if publishers come back.
-        self._by_topic: dict[str, tuple[object, Callable[[list[tuple[bytes, _Info]]], None], float]] = {}
-        self._dormant: set[str] = set()
-        self._topic_names: list[str] = []
-        self._received: list[int] = []
-        self._skipped: set[str] = set()
-        self.error: BagError | None = None
-        self.failed = threading.Event()
-        self._written = 0
+        self.buffer: BoundedBuffer[Item] = BoundedBuffer(config.buffer_messages, config.buffer_bytes)
+        # Recorded topic -> (subscription, its batch handler); topics whose publishers have all
+        # gone (a departed vehicle) are unsubscribed ("dormant") and subscribed again, under
+        # the same bag topic, if publishers come back (vbi_ros.bag.recorded_topics, no ROS).
+        self.topics: RecordedTopics[tuple[object, _Batch]] = RecordedTopics(config.topics, ORPHAN_AFTER_S)
+        self._close_error: BagError | None = None
+        self.writer_loop = WriterLoop(self.buffer, self.writer, config.flush_period_s)
+        self.failed = self.writer_loop.failed
         self._own_name = node.get_name()
         self._own_ns = node.get_namespace()
         # Which clock dates the messages, and their dating (vbi_ros.bag.dating, no ROS).
@@ -245,7 +231,7 @@ class Recorder:
         if config.poll_period_s > 0:
             wall_timer(node, config.poll_period_s, self._poll)
         self._diag_pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self._thread = threading.Thread(target=self._writer_loop, name="bag-writer", daemon=True)
+        self._thread = threading.Thread(target=self.writer_loop.run, name="bag-writer", daemon=True)
         self._thread.start()
         wall_timer(node, config.discovery_period_s, self._discover)
         # The first seconds decide how soon a run can start (the solver holds t = 0 until the
@@ -258,9 +244,18 @@ class Recorder:
             wall_timer(node, config.diagnostics_period_s, self._publish_diagnostics)
         # Topics of departed vehicles come and go all day: give their freed memory back.
         wall_timer(node, HEAP_TRIM_PERIOD_S, release_free_heap)
-        self._last_diag = (time.monotonic(), 0)
+        self._rate = ReceiveRate(time.monotonic())
         self._discover()
         self.log.info(f"recording to {config.output} ({config.writer.compression.value} chunks)")
+
+    @property
+    def error(self) -> BagError | None:
+        """Why the recording failed (the bag writer's error first), or None."""
+        return self.writer_loop.error or self._close_error
+
+    def _foreign_publishers(self, topic: str) -> list[Any]:
+        """The publishers of ``topic`` other than this node's own."""
+        return foreign(self.node.get_publishers_info_by_topic(topic), self._own_name, self._own_ns)
 
     # -- time ------------------------------------------------------------------------------
     def _set_provenance(self, mode: TimeSource, why: str) -> None:
@@ -308,17 +303,14 @@ class Recorder:
     def _check_clock_wait(self) -> None:
         dating = self.dating
         now = time.monotonic()
-        if dating.mode is None and dating.time_source == TimeSource.AUTO and now - dating.started >= dating.clock_wait_s:
-            publishers = [
-                i for i in self.node.get_publishers_info_by_topic(CLOCK_TOPIC)
-                if not (i.node_name == self._own_name and i.node_namespace == self._own_ns)
-            ]  # a /clock publisher that has not ticked yet keeps it waiting
-            self._put(dating.check_wait(now, bool(publishers)))
+        if dating.mode is None and dating.time_source == TimeSource.AUTO \
+                and now - dating.started >= dating.clock_wait_s:
+            # a /clock publisher that has not ticked yet keeps it waiting
+            self._put(dating.check_wait(now, bool(self._foreign_publishers(CLOCK_TOPIC))))
 
     # -- discovery ---------------------------------------------------------------------------
     def _skip(self, topic: str, why: str) -> None:
-        if topic not in self._skipped:
-            self._skipped.add(topic)
+        if self.topics.skip(topic):
             self.log.warn(f"not recording {topic}: {why}")
 
     def _discover_early(self) -> None:
@@ -332,20 +324,16 @@ class Recorder:
             return
         self._retire_orphans()
         if ReliabilityPolicy.BEST_EFFORT not in self._clock_feeds:
-            offers = [i.qos_profile.reliability for i in self.node.get_publishers_info_by_topic(CLOCK_TOPIC)
-                      if not (i.node_name == self._own_name and i.node_namespace == self._own_ns)]
+            offers = [i.qos_profile.reliability for i in self._foreign_publishers(CLOCK_TOPIC)]
             if ReliabilityPolicy.BEST_EFFORT in offers:
                 self._add_clock_feed(ReliabilityPolicy.BEST_EFFORT)
         for name, types in self.node.get_topic_names_and_types():
-            if (name in self._topic_ids and name not in self._dormant) or name in self._skipped \
-                    or not self.config.topics.matches(name):
+            if not self.topics.wanted(name):
                 continue
             if len(types) != 1:
                 self._skip(name, f"several types {types}")
                 continue
-            infos = self.node.get_publishers_info_by_topic(name)
-            others = [i for i in infos
-                      if not (i.node_name == self._own_name and i.node_namespace == self._own_ns)]
+            others = self._foreign_publishers(name)
             if not others:
                 continue  # no publisher yet (or only ourselves, e.g. /diagnostics)
             self._subscribe(name, types[0], others)
@@ -354,16 +342,13 @@ class Recorder:
         """Unsubscribe from topics that have had no publisher for a while (after taking what
         is queued): a long random-traffic recording would otherwise keep, and poll, three
         subscriptions of every vehicle that ever crossed."""
-        now = time.monotonic()
-        for name, (sub, on_batch, created) in list(self._by_topic.items()):
-            if name == CLOCK_TOPIC or now - created < ORPHAN_AFTER_S or self.node.count_publishers(name) > 0:
-                continue
+        orphans = self.topics.orphans(time.monotonic(), lambda name: self.node.count_publishers(name) > 0)
+        for name, (sub, on_batch) in orphans:
             items = take_all(sub, DRAIN_MAX)
             if items:
                 on_batch(items)
-            del self._by_topic[name]
-            destroy_entity(self.node, sub)
-            self._dormant.add(name)
+            self.topics.retire(name)
+            destroy_entity(self.node, sub)  # not destroy_subscription: rclpy#1356, see there
 
     def _add_clock_feed(self, reliability: ReliabilityPolicy) -> None:
         holder: list[object] = []
@@ -383,13 +368,12 @@ class Recorder:
         """The callback group of a new subscription: polled ones are never run by the executor."""
         return self._polled_group if self.config.poll_period_s > 0 else None
 
-    def _sources(self) -> list[tuple[object, Callable[[list[tuple[bytes, _Info]]], None]]]:
+    def _sources(self) -> list[tuple[object, _Batch]]:
         """Every subscription with its handler, in the order to take from them: ticks before
         data, the reliable /clock feed first (a best-effort feed may drop ticks, and a tick
         older than the newest one known is ignored), then the recorded /clock, then the rest."""
         feeds = [(feed, self._on_clock_batch) for feed in self._clock_feeds.values()]  # reliable first
-        recorded = sorted(self._by_topic.items(), key=lambda item: item[0] != CLOCK_TOPIC)
-        return [*feeds, *((sub, on_batch) for _, (sub, on_batch, _) in recorded)]
+        return [*feeds, *self.topics.handles()]
 
     def _poll(self) -> None:
         """Take everything queued on every polled subscription."""
@@ -398,27 +382,20 @@ class Recorder:
             if items:
                 on_batch(items)
 
-    def _subscribe(self, name: str, type_name: str, infos: Sequence[object]) -> None:
+    def _subscribe(self, name: str, type_name: str, infos: Sequence[Any]) -> None:
         try:
             definition = load_definition(type_name)
             msg_class = import_message_type(type_name)
         except (TypeDefinitionError, BagError) as exc:
             self._skip(name, str(exc))
             return
-        offered = tuple(from_rclpy_qos(i.qos_profile) for i in infos)  # type: ignore[attr-defined]
+        offered = tuple(from_rclpy_qos(i.qos_profile) for i in infos)
         type_hash = definition.type_hash or str(getattr(infos[0], "topic_type_hash", "") or "")
         if not type_hash.startswith("RIHS01_"):
             type_hash = definition.type_hash
-        if name in self._dormant:  # its publishers came back: same bag topic as before
-            self._dormant.discard(name)
-            tid = self._topic_ids[name]
-        else:
-            spec = TopicSpec(name, type_name, definition, offered, type_hash)
-            tid = len(self._topic_names)
-            self._topic_ids[name] = tid
-            self._topic_names.append(name)
-            self._received.append(0)
-            self.buffer.put_control(spec)
+        tid, new = self.topics.register(name)  # a dormant topic's publishers came back: same id
+        if new:
+            self.buffer.put_control(TopicSpec(name, type_name, definition, offered, type_hash))
         request = adapt_request_to_offers(offered, self.config.queue_depth)
         if request.reliability == Reliability.RELIABLE:
             # KEEP_ALL: a full history refuses (and does not acknowledge) rather than replacing
@@ -429,14 +406,14 @@ class Recorder:
         sub = self.node.create_subscription(msg_class, name, callback,  # type: ignore[arg-type]
                                             to_rclpy_qos(request), raw=True, callback_group=self._group())
         holder.append(sub)
-        self._by_topic[name] = (sub, batch, time.monotonic())
+        self.topics.attach(name, (sub, batch), time.monotonic())
         self.log.info(f"recording {name} [{type_name}] {request.reliability.value}/"
                       f"{request.durability.value}")
 
     def _make_callback(
         self, tid: int, holder: list[object], clock: bool = False
-    ) -> tuple[Callable[[bytes, _Info], None], Callable[[list[tuple[bytes, _Info]]], None]]:
-        received = self._received
+    ) -> tuple[Callable[[bytes, _Info], None], _Batch]:
+        received = self.topics.received
         node_clock = system_clock()  # the log time of a recording without /clock
         dating = self.dating
 
@@ -453,40 +430,6 @@ class Recorder:
 
         return on_message, on_batch
 
-    # -- writer thread ---------------------------------------------------------------------
-    def _writer_loop(self) -> None:
-        writer = self.writer
-        ids: dict[int, int] = {}
-        last_flush = time.monotonic()
-        dirty = False
-        try:
-            while True:
-                items = self.buffer.take_all(timeout=0.1)
-                for item in items:
-                    if isinstance(item, tuple):
-                        tid, stamp, data = item
-                        writer.write(ids[tid], stamp, data)
-                        self._written += 1
-                        dirty = True
-                    elif isinstance(item, TopicSpec):
-                        ids[len(ids)] = writer.add_topic(item)
-                    else:
-                        writer.set_provenance(item)
-                now = time.monotonic()
-                if dirty and now - last_flush >= self.config.flush_period_s:
-                    writer.flush()
-                    last_flush, dirty = now, False
-                if not items and self.buffer.closed:
-                    break
-        except BagError as exc:
-            self.error = exc
-            self.buffer.close()
-            self.failed.set()
-        except Exception as exc:  # noqa: BLE001 - report any writer failure, never hang
-            self.error = BagError(f"bag writer failed: {type(exc).__name__}: {exc}")
-            self.buffer.close()
-            self.failed.set()
-
     # -- diagnostics ---------------------------------------------------------------------
     def dropped(self) -> int:
         """Messages dropped so far (full buffer, or full pending list before time was known)."""
@@ -495,33 +438,17 @@ class Recorder:
     def _publish_diagnostics(self) -> None:
         stats = self.buffer.stats()
         now = time.monotonic()
-        received = sum(self._received)
-        last_t, last_n = self._last_diag
-        rate = (received - last_n) / max(now - last_t, 1e-6)
-        self._last_diag = (now, received)
-        dropped = self.dropped()
+        received = self.topics.total_received
+        rate = self._rate.update(now, received)
+        counts = RecorderCounts(
+            topics=len(self.topics.names), received=received, written=self.writer_loop.written,
+            dropped=self.dropped(), buffer=stats, bytes_written=self.writer.bytes_written,
+            time_source=self.dating.mode, file_name=self.writer.current_path.name)
+        payload = diagnostic_status(self._own_name, self.config.output, counts, self.error, rate)
         status = DiagnosticStatus()
-        status.name = f"{self._own_name}: bag {self.config.output.name}"
-        status.hardware_id = str(self.config.output)
-        if self.error is not None:
-            status.level, status.message = DiagnosticStatus.ERROR, str(self.error)
-        elif dropped:
-            status.level, status.message = DiagnosticStatus.WARN, f"{dropped} messages dropped"
-        else:
-            status.level, status.message = DiagnosticStatus.OK, "recording"
-        values = {
-            "topics": len(self._topic_names),
-            "messages_received": received,
-            "messages_written": self._written,
-            "messages_dropped": dropped,
-            "receive_rate_hz": f"{rate:.1f}",
-            "buffer_queued": stats.queued,
-            "buffer_high_water": stats.high_water,
-            "bytes_written": self.writer.bytes_written,
-            "time_source": self.dating.mode.value if self.dating.mode else "undecided",
-            "file": self.writer.current_path.name,
-        }
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        status.name, status.hardware_id = payload.name, payload.hardware_id
+        status.level, status.message = _LEVELS[payload.level], payload.message
+        status.values = [KeyValue(key=k, value=v) for k, v in payload.values]
         array = DiagnosticArray()
         stamp_ns = (self.dating.clock_ns if self.dating.mode is TimeSource.SIM
                     else self.node.get_clock().now().nanoseconds)
@@ -539,40 +466,28 @@ class Recorder:
                 if not (items := take_all(sub, DRAIN_MAX)):
                     break
                 on_batch(items)
-        for sub, _, _ in self._by_topic.values():
+        for sub, _ in self.topics.detach_all():
             self.node.destroy_subscription(sub)  # type: ignore[arg-type]
-        self._by_topic.clear()
         self._clock_feeds.clear()  # nothing is taken any more
         self._put(self.dating.finish(time.monotonic()))
         self.buffer.close()
         self._thread.join()
         dropped = self.dropped()
-        per_topic = {
-            self._topic_names[k]: v for k, v in self.buffer.dropped_by_key.items()
-            if isinstance(k, int)
-        }
-        custom = {
-            "vbi_ros.messages_dropped": str(dropped),
-            "vbi_ros.messages_received": str(sum(self._received)),
-        }
+        per_topic = dropped_per_topic(self.buffer.dropped_by_key, self.topics.names)
         try:
-            metadata = self.writer.close(custom)
+            metadata = self.writer.close(totals_metadata(dropped, self.topics.total_received))
         except BagError as exc:
-            self.error = self.error or exc
+            self._close_error = exc
             metadata = None
         if self.error is not None:
             self.log.error(f"recording failed: {self.error}")
         if metadata is not None:
-            self.log.info(
-                f"bag {self.config.output} closed: {metadata.message_count} messages on "
-                f"{len(metadata.topics)} topics, {metadata.duration_ns / 1e9:.3f} s, "
-                f"{self.writer.bytes_written / MiB:.2f} MiB"
-            )
+            self.log.info(closed_line(self.config.output, metadata.message_count, len(metadata.topics),
+                                      metadata.duration_ns, self.writer.bytes_written))
         if dropped:
-            detail = ", ".join(f"{t}: {n}" for t, n in sorted(per_topic.items()))
-            self.log.warn(f"{dropped} messages dropped (buffer full){': ' + detail if detail else ''}")
+            self.log.warn(dropped_line(dropped, per_topic))
         else:
-            self.log.info("0 messages dropped")
+            self.log.info(dropped_line(dropped, per_topic))
         return 1 if self.error is not None else 0
 
 
