@@ -11,13 +11,19 @@ Pause/resume: publish ``std_msgs/Bool`` on ``~/pause`` (true pauses, false resum
 space on a terminal (``q`` stops). A progress line goes to stderr on a terminal. A corrupt or
 truncated bag is rejected before playback with a hint to run ``vbi-ros bag recover``; a chunk
 that cannot be decoded and topics whose type is not installed are skipped with a warning.
+
+Exit status (:mod:`vbi_ros.bag.playback_end`): 0 when the bag was played to its end, 128 + N
+when signal N stopped it before, 1 if playback failed or skipped damaged chunks, 2 for a bad
+parameter or bag.
+
+Run: ``python -m vbi_ros.nodes.player --ros-args -p bag:=BAG`` or ``vbi-ros play BAG`` (like
+every node, through :func:`~vbi_ros.nodes.standalone.run_standalone`).
 """
 
 from __future__ import annotations
 
 import os
 import select
-import signal
 import sys
 import threading
 import time
@@ -29,8 +35,9 @@ from typing import Any, TextIO
 
 import vbi_ros.nodes  # noqa: F401 - localhost discovery before rclpy
 
+# isort: split
+
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -38,24 +45,24 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 
 from vbi_ros.bag.errors import BagError
+from vbi_ros.bag.playback_end import PlaybackEnd, playback_end
 from vbi_ros.bag.playclock import PlaybackClock
 from vbi_ros.bag.qos import Reliability, adapt_offer_to_recorded
 from vbi_ros.bag.reader import BagReader
+from vbi_ros.bag.timesource import CLOCK_TOPIC
+from vbi_ros.bag.topics import TopicFilter
+from vbi_ros.nodes.consumers import ThreadedPacer
 from vbi_ros.nodes.ros_support import (
-    StopSignal,
     declare_bool,
     declare_choice,
     declare_float,
     declare_str,
     declare_str_list,
     import_message_type,
-    ros_session,
     to_rclpy_qos,
+    wall_timer,
 )
-from vbi_ros.bag.timesource import CLOCK_TOPIC
-from vbi_ros.nodes.consumers import ThreadedPacer
-from vbi_ros.bag.topics import TopicFilter
-from vbi_ros.errors import VbiError
+from vbi_ros.nodes.standalone import run_standalone
 
 NODE_NAME = "player"
 AUTO_DELAY_S = 0.5
@@ -63,6 +70,11 @@ AUTO_DELAY_S = 0.5
 AUTO_DISCOVER_S = 3.5
 """... and, while none has been found (and ``delay`` > 0), up to this long: a running
 participant may only announce itself every 3 s (Fast DDS's period)."""
+START_DELAY_S = 0.001
+"""Wall s from the node's construction to the start of playback (at the executor's first turn)."""
+FINISH_WAIT_S = 5.0
+"""Longest wall wait for the playback thread once asked to stop (its last acknowledgement
+wait, ``wait_acked``, included)."""
 
 
 class ClockMode(Enum):
@@ -371,68 +383,98 @@ class Player:
                 pass
 
 
+class PlayerNode(Node):
+    """The player ROS 2 node: a :class:`Player` of the bag of its ``bag`` parameter on a node of
+    its own (the node-module convention of :mod:`vbi_ros.launch.single_process`:
+    ``exit_status``, ``stopped_by``, ``finish``). Playback starts at the first turn of the
+    executor, once the node is built and a signal asks it to stop rather than interrupting."""
+
+    def __init__(self, name: str = NODE_NAME, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.reader: BagReader | None = None
+        try:
+            self.config = load_config(self)
+            self.reader = BagReader(self.config.bag)
+            self.player = Player(self, self.config, self.reader)
+        except BaseException:  # a bad parameter or bag, or a signal while starting
+            self.destroy_node()
+            raise
+        self._signal: str | None = None
+        self._started = False
+        self._starter = wall_timer(self, START_DELAY_S, self._start)
+
+    def _start(self) -> None:
+        self._starter.cancel()
+        if self._started:
+            return
+        self._started = True
+        reader, config = self.player.reader, self.config
+        self.get_logger().info(  # type: ignore[no-untyped-call]
+            f"playing {config.bag}: {reader.message_count} messages, "
+            f"{(reader.end_ns - reader.start_ns) / 1e9:.3f} s at x{config.rate:g}"
+            + (", synthesising /clock" if self.player.synth_clock else "")
+        )
+        self.player.start()
+
+    def _end(self) -> PlaybackEnd:
+        reader = self.player.reader
+        return playback_end(failed=self.player.failed, damaged_chunks=reader.damaged_chunks,
+                            skipped_messages=reader.skipped_messages, completed=self.player.completed,
+                            loop=self.config.loop, stopped_by=self._signal)
+
+    def exit_status(self) -> int | None:
+        """None while playing; once the replay has ended by itself, its status
+        (:mod:`vbi_ros.bag.playback_end`)."""
+        return self._end().status if self.player.done.is_set() else None
+
+    def stopped_by(self, signal_name: str | None) -> int:
+        """Stop the replay; whether it was cut short is judged by :meth:`finish`."""
+        self._signal = signal_name or ""
+        self.player.stop.set()
+        return 0
+
+    def finish(self) -> int:
+        """Stop (if still playing), wait for the playback thread, log the totals; the status."""
+        player = self.player
+        player.stop.set()
+        if self._started:
+            player.done.wait(timeout=FINISH_WAIT_S)
+        log = self.get_logger()  # type: ignore[no-untyped-call]
+        log.info(f"published {player.published} messages"
+                 + (f", {player.skipped} warnings" if player.skipped else ""))
+        end = self._end()
+        if end.error is not None:
+            log.error(end.error)
+        if end.warning is not None:
+            log.warn(end.warning)
+        return end.status
+
+    def _close(self) -> None:
+        if self.reader is not None:
+            self.reader.close()
+            self.reader = None
+
+    def destroy_node(self) -> None:
+        """Close the bag too."""
+        self._close()
+        super().destroy_node()  # type: ignore[no-untyped-call]
+
+
+def make_node(args: Sequence[str] | None = None, context: Any = None) -> PlayerNode:
+    """Build the node (rclpy initialised by the caller); ``args`` are its own ROS arguments."""
+    return PlayerNode(cli_args=list(args) if args is not None else None, context=context)
+
+
 def main(args: Sequence[str] | None = None) -> int:
     """Play a bag until it ends (or SIGINT/SIGTERM); returns the exit status: 0 when the bag
-    was played to its end, 128 + N when signal N stopped it earlier, 1 if playback failed."""
-    status = 0
-    with ros_session(args if args is not None else sys.argv), StopSignal() as stop:
-        node = Node(NODE_NAME)
-        reader: BagReader | None = None
-        try:
-            try:
-                config = load_config(node)
-                reader = BagReader(config.bag)
-                player = Player(node, config, reader)
-            except VbiError as exc:
-                print(f"{NODE_NAME}: error: {exc}", file=sys.stderr)
-                return 2
-            except KeyboardInterrupt:
-                print(f"{NODE_NAME}: stopped by {stop.signal_name or 'SIGINT'} while starting", file=sys.stderr)
-                return 130
-            stop.arm()
-            node.get_logger().info(  # type: ignore[no-untyped-call]
-                f"playing {config.bag}: {reader.message_count} messages, "
-                f"{(reader.end_ns - reader.start_ns) / 1e9:.3f} s at x{config.rate:g}"
-                + (", synthesising /clock" if player.synth_clock else "")
-            )
-            executor = SingleThreadedExecutor()
-            executor.add_node(node)
-            player.start()
-            try:
-                while not player.done.is_set():
-                    if stop.event.is_set() or stop.check_parent():
-                        player.stop.set()
-                    executor.spin_once(timeout_sec=0.05)
-            except KeyboardInterrupt:
-                player.stop.set()
-            player.done.wait(timeout=5.0)
-            node.get_logger().info(  # type: ignore[no-untyped-call]
-                f"published {player.published} messages"
-                + (f", {player.skipped} warnings" if player.skipped else "")
-            )
-            executor.shutdown(timeout_sec=1.0)
-            if player.failed:
-                status = 1
-            elif reader.damaged_chunks:
-                # The replay went on past the damage, but it is not the recording: not a success.
-                lost = (f"{reader.skipped_messages} messages" if reader.skipped_messages
-                        else "an unknown number of messages")  # no index said how many
-                node.get_logger().error(  # type: ignore[no-untyped-call]
-                    f"{reader.damaged_chunks} damaged chunk(s) skipped ({lost} not replayed); "
-                    "`vbi-ros bag recover` saves what can be saved")
-                status = 1
-            elif stop.event.is_set() and not player.completed and not config.loop:
-                # Stopped before the end of the bag: a replay cut short is not a success.
-                node.get_logger().warn(  # type: ignore[no-untyped-call]
-                    f"stopped by {stop.signal_name} before the end of the bag")
-                status = 128 + int(signal.Signals[stop.signal_name]) if stop.signal_name in (
-                    "SIGINT", "SIGTERM") else 1
-        finally:
-            if reader is not None:
-                reader.close()
-            node.destroy_node()  # type: ignore[no-untyped-call]
-    return status
+    was played to its end, 128 + N when signal N stopped it earlier, 1 if playback failed or
+    skipped damaged chunks, 2 for a bad parameter or bag (:mod:`vbi_ros.bag.playback_end`)."""
+    return run_standalone(make_node, args)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # Through the package module, so that run_standalone labels errors "player" (it names the
+    # module of make_node, which is "__main__" here).
+    from vbi_ros.nodes import player
+
+    sys.exit(player.main())
