@@ -1,9 +1,15 @@
 """Figures of a ``vbi-ros simulate`` result file (``vbi-ros plot``).
 
-* :mod:`vbi_ros.plots.figures` -- one function per figure returning a matplotlib Figure
-  (imports matplotlib and scipy), the registry ``FIGURES`` and ``save_png_atomic``. Each
-  takes a :class:`~vbi_ros.core.simulate.SimulationResult` read (and validated) by
-  :func:`vbi_ros.io.result_npz.load_result` (``docs/npz_format.md``).
+* :mod:`vbi_ros.plots.reduce` -- data reduction: spectra, deflection between nodes,
+  mid-span, decimation for drawing, DOF and wheel facts (numpy and scipy; no matplotlib);
+* :mod:`vbi_ros.plots.draw` -- drawing helpers: Agg canvas, sizes, colours, shared layouts;
+* :mod:`vbi_ros.plots.beam_figures`, :mod:`vbi_ros.plots.vehicle_figures` -- one function
+  per figure returning a matplotlib Figure. Each takes a
+  :class:`~vbi_ros.core.simulate.SimulationResult` read (and validated) by
+  :func:`vbi_ros.io.result_npz.load_result` (``docs/npz_format.md``);
+* :mod:`vbi_ros.plots.registry` -- the registry ``FIGURES``, ``planned_figures`` and
+  ``save_png_atomic``;
+* :mod:`vbi_ros.plots.figures` -- all of the public names above under their historical path.
 
 Plotting only reads the result file; it never runs the simulation. Units are SI (figures
 show mm, kN and kN·m where that reads better, always stated on the axis).
