@@ -61,3 +61,12 @@ def test_node_modules_do_not_import_the_single_process_runner(node: str) -> None
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
     launch_modules = set(json.loads(out.stdout.strip().splitlines()[-1]))
     assert "vbi_ros.launch.single_process" not in launch_modules and "vbi_ros.launch.supervisor" not in launch_modules
+
+
+def test_plot_data_reduction_loads_no_matplotlib() -> None:
+    # vbi_ros.plots.reduce is the figures' arithmetic: usable and testable without matplotlib
+    code = "import sys, json; import vbi_ros.plots.reduce\nprint(json.dumps(sorted(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
+    modules = set(json.loads(out.stdout.strip().splitlines()[-1]))
+    assert "matplotlib" not in roots(modules)
+    assert not {m for m in modules if m.startswith("vbi_ros.plots.") and m != "vbi_ros.plots.reduce"}
