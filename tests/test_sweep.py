@@ -286,11 +286,11 @@ def test_offline_sensor_path_equals_live_event() -> None:
 
 def test_structure_cache_gives_the_same_run() -> None:
     """Runs reusing a cached beam equal a cold build (the first run of a bridge)."""
-    from vbi_ros.sweep import run as run_module
+    from vbi_ros.sweep import config as config_module
 
     sweep = small()
     warm = simulate_run(sweep, 3)
-    run_module._STRUCTURES.clear()
+    config_module._STRUCTURES.clear()
     cold = simulate_run(sweep, 3)
     for a, b in zip(warm.samples, cold.samples):
         assert np.array_equal(a.values, b.values)
