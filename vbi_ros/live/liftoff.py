@@ -15,7 +15,8 @@ finds on the whole history (the offline result's ``liftoff()``), whatever the ba
   ends at the last sample), at its last sample (``left``: true) or at the end of the run.
 
 Wheels are numbered from 1 (front) in the events, as in ``contact_force_1..N``.
-:class:`LiftoffLog` gathers the summaries into the one-line account a run logs at its end.
+:class:`LiftoffLog` gathers the summaries into the one-line account a run logs at its end;
+:class:`LiftoffTally` keeps the counts a live run reports in ``/diagnostics``.
 """
 
 from __future__ import annotations
@@ -160,4 +161,32 @@ class LiftoffLog:
         return [head, *details, *([f"(+{more} more vehicle(s) with lift-off)"] if more > 0 else [])]
 
 
-__all__ = ["LiftoffEvent", "LiftoffKind", "LiftoffLog", "VehicleLiftoff"]
+class LiftoffTally:
+    """The lift-off counts of ``/diagnostics``: wheel lifts, and vehicles that lifted a wheel,
+    counted when their events are published. :meth:`queued` says what an event will add: a
+    lift adds one, and one vehicle if it is that vehicle's first lift since it joined (its
+    summary, when it leaves, closes its account)."""
+
+    def __init__(self) -> None:
+        self.lifts = 0  #: published lift events
+        self.vehicles = 0  #: published first lifts of a vehicle
+        self._lifted: set[str] = set()  # vehicles in the event with a lift queued
+
+    def queued(self, event: LiftoffEvent) -> tuple[int, int]:
+        """(lifts, vehicles) that ``event`` adds once published."""
+        if event.kind is LiftoffKind.LIFT:
+            if event.vehicle in self._lifted:
+                return 1, 0
+            self._lifted.add(event.vehicle)
+            return 1, 1
+        if event.kind is LiftoffKind.SUMMARY:
+            self._lifted.discard(event.vehicle)
+        return 0, 0
+
+    def published(self, lifts: int, vehicles: int) -> None:
+        """An event that adds ``lifts`` and ``vehicles`` (from :meth:`queued`) went out."""
+        self.lifts += lifts
+        self.vehicles += vehicles
+
+
+__all__ = ["LiftoffEvent", "LiftoffKind", "LiftoffLog", "LiftoffTally", "VehicleLiftoff"]
