@@ -4,6 +4,7 @@ BLAS is pinned to one thread: the systems here are small and threads only add no
 DDS discovery stays on loopback; ROS tests take their own ROS_DOMAIN_ID via the
 ``ros_domain_id`` fixture, which also marks them ``ros`` (test tiers: ``pytest -m "not ros"``
 runs the in-process tests only; ``-m "not slow"`` leaves out the soak and long corpus runs).
+A plain ``pytest`` runs the three tiers in that order: in-process, ``ros``, ``slow``.
 """
 
 from __future__ import annotations
@@ -38,8 +39,19 @@ def ros_domain_id(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
     yield domain
 
 
+def _tier(item: pytest.Item) -> int:
+    """0: in-process tests, 1: ``ros``, 2: ``slow``."""
+    if item.get_closest_marker("slow") is not None:
+        return 2
+    return 1 if item.get_closest_marker("ros") is not None else 0
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Tests that start DDS participants (they take ``ros_domain_id``) are marked ``ros``."""
+    """Tests that start DDS participants (they take ``ros_domain_id``) are marked ``ros``; the
+    run takes the tiers in order — in-process tests, then ``ros``, then ``slow`` — so that
+    README's one test command (and CI) reports a broken engine within its first minutes,
+    before the node tests. The sort is stable: within a tier, files keep their order."""
     for item in items:
         if "ros_domain_id" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.ros)
+    items.sort(key=_tier)
