@@ -29,6 +29,7 @@ from rclpy.qos import ReliabilityPolicy
 
 from vbi_ros.live.flow import FLOW_CONTROL_PARAMETER, SUBSCRIBES_PARAMETER, ConsumerKind
 from vbi_ros.live.gate import Observation, node_key
+from vbi_ros.live.probes import barrier_due, consumer_kinds, send_window_probes, start_candidates
 
 PROBE_TIMEOUT_S = 1.0
 """A probe not answered within this many wall seconds is counted lost (and sent again)."""
@@ -289,11 +290,8 @@ class ThreadedPacer:
     def _refresh_locked(self, now: float) -> None:
         self.tracker.refresh(self.gate.waited)
         self.tracker.forget_absent()
-        kinds = self.tracker.kinds()
-        for key in self.tracker.best_effort:
-            kinds.setdefault(key, ConsumerKind.BEST_EFFORT)
-        if not self._paced:
-            kinds = {k: ConsumerKind.ACKED for k in self.tracker.topics_by_node}
+        kinds = consumer_kinds(self.tracker.kinds(), self.tracker.topics_by_node, self.tracker.best_effort,
+                               acks_only=not self._paced)
         self.windows.update({**self.tracker.topics_by_node, **self.tracker.best_effort}, kinds)
         lost, silent = self.tracker.expire(now)
         for key in lost:
@@ -304,17 +302,14 @@ class ThreadedPacer:
         self._lock.notify_all()
         for key, obs in self.tracker.observations.items():
             self.gate.observe(key, obs, now)
-            if obs.present and obs.topics and obs.barrier_epoch < self.tracker.epoch \
-                    and self.tracker.in_flight(key) == 0:
-                self.tracker.probe(key, now)
+        for key in barrier_due(self.tracker.observations, self.tracker.epoch, self.tracker.in_flight):
+            self.tracker.probe(key, now)
         if self.ready.is_set() or now < self._opened:
             return
         if now < self._discover_until and not any(o.topics for o in self.tracker.observations.values()):
             self.waiting = "no subscriber found yet"
             return
-        unprobeable = {k for k, kind in self.tracker.kinds().items() if kind is ConsumerKind.UNPROBEABLE}
-        considered = {k: o for k, o in self.tracker.observations.items()
-                      if k not in unprobeable or k in self.gate.waited}
+        considered = start_candidates(self.tracker.observations, self.tracker.kinds(), self.gate.waited)
         topics = [t for t in self._pubs if t != self._clock_topic]
         blockers = self.gate.start_blockers(considered, topics, self.tracker.epoch, now)
         self.waiting = "; ".join(blockers[:3])
@@ -330,11 +325,7 @@ class ThreadedPacer:
             self._lock.notify_all()
 
     def _send_probes(self, now: float) -> None:
-        for name, n in self.windows.probes_wanted().items():
-            for _ in range(n):
-                if not self.tracker.probe(name, now):
-                    break
-                self.windows.probe_sent(name)
+        send_window_probes(self.windows, lambda name: self.tracker.probe(name, now))
 
     def wait_ready(self, stopped: Callable[[], bool]) -> bool:
         """Block until the gate opens; False if ``stopped()`` became true first."""
