@@ -3,7 +3,8 @@
 * ``frequencies_vs_time.png``: tracked f1..f_m (dots) and the true FE frequencies (lines) against
   the date, damage onset and end of training marked;
 * ``frequencies_vs_temperature.png``: tracked frequencies against the measured temperature,
-  healthy and damaged segments in different colours, the compensation model drawn;
+  healthy and damaged segments in different colours, the compensation model drawn (regression:
+  the fitted curve; PCA: the environmental part of the training segments);
 * ``control_chart.png``: Hotelling T² against the date with the UCL, alarms, training end and onset.
 """
 
@@ -70,12 +71,16 @@ def plot_campaign(camp: Campaign, folder: Path, out: Path | None = None) -> list
 
     fig, axes = plt.subplots(1, p, figsize=(4 * p, 3.6), squeeze=False)
     grid = np.linspace(np.nanmin(temp), np.nanmax(temp), 100)
-    model = _design(grid, nov["knee"]) @ nov["coef"]
+    model = _design(grid, nov["knee"]) @ nov["coef"] if nov["coef"] is not None else None
+    train = nov["train"]
     for k in range(p):
         ax = axes[0, k]
         ax.plot(temp[~damaged], f[~damaged, k], ".", ms=3, color="C0", label="healthy")
         ax.plot(temp[damaged], f[damaged, k], ".", ms=3, color="C3", label="damaged")
-        ax.plot(grid, model[:, k], "-", color="k", lw=1, label="compensation (training)")
+        if model is not None:
+            ax.plot(grid, model[:, k], "-", color="k", lw=1, label="compensation (training)")
+        else:  # PCA: no temperature model; its environmental part of the training segments
+            ax.plot(temp[train], nov["pred"][train, k], "x", ms=3, color="k", label="PCA environmental part (training)")
         ax.set_xlabel("measured temperature [°C]")
         ax.set_ylabel(f"f{k + 1} [Hz]")
     axes[0, 0].legend(fontsize=7)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vbi_ros.campaign.segment import (
+    check_damage,
     encode,
     read_truth,
     segment_index,
@@ -208,6 +209,7 @@ def run_campaign(camp: Campaign, folder: Path, *, workers: int | None = None, sc
                  progress: bool = False, limit: int | None = None, overwrite: bool = False) -> CampaignReport:
     """Compute every missing segment (the first ``limit`` only, if given)."""
     start = time.perf_counter()
+    check_damage(camp)
     if overwrite and (folder / "segments").is_dir():
         import shutil
 

@@ -7,8 +7,12 @@ spun up: ``warmup`` ≥ 5 decay times 1/(ζ₁ω₁) of the first mode is the de
 records cover [0, length) s of the segment at ``sample_rate``.
 
 Per segment (constant within it, see :mod:`.environment`): the temperature T at mid-segment,
-E(T)/E0, the damage factors at mid-segment; EI of every element = scenario EI × E(T)/E0 ×
-damage factor. The beam is rebuilt (matrices, modes and the engine's factorisation) per segment.
+E(T)/E0, the damage state at mid-segment (:mod:`.damage`); EI of every element = scenario EI ×
+E(T)/E0 × damage factor, degraded supports replaced by their springs. The beam is rebuilt
+(matrices, modes and the engine's factorisation) per segment. Ground truth of the damage:
+``damage_levels`` (d(t) of each entry), ``element_ei_factors`` and ``damage_state`` (one record
+per entry: type, level and its meaning, e.g. a support's ``vertical_stiffness`` [N/m] in the
+segment's model, None while rigid; a crack's depth ratio and EI factor at the crack).
 
 Records (SI; displacement and acceleration positive up):
 
@@ -47,13 +51,19 @@ import scipy.signal
 from numpy.typing import NDArray
 
 from vbi_ros.campaign.ambient import ambient_modal, modal_damping
-from vbi_ros.campaign.damage import damage_factors
-from vbi_ros.campaign.spec import FORMAT_VERSION, Campaign
-from vbi_ros.core.beam import BeamModel, build_beam
+from vbi_ros.campaign.damage import (
+    DamageGrowth,
+    DamageKind,
+    damage_factors,
+    damaged_supports,
+    support_index,
+)
+from vbi_ros.campaign.spec import FORMAT_VERSION, Campaign, CampaignError
+from vbi_ros.core.beam import BeamModel, BeamSpec, build_beam
 from vbi_ros.core.simulate import SimulationConfig
 from vbi_ros.core.stepper import CoupledStepper
 from vbi_ros.core.threads import single_blas_thread
-from vbi_ros.errors import OutputError
+from vbi_ros.errors import OutputError, ScenarioError
 from vbi_ros.io.atomic import write_atomic
 
 FloatArray = NDArray[np.float64]
@@ -90,6 +100,19 @@ def campaign_config(camp: Campaign) -> SimulationConfig:
     return base_config(str(p), p.stat().st_mtime)
 
 
+def apply_damage(spec: BeamSpec, entries: tuple[DamageGrowth, ...], day: float,
+                 node_x: FloatArray) -> tuple[BeamSpec, FloatArray]:
+    """(``spec`` with the damage of ``entries`` at ``day``, the damage's EI factors per element):
+    element EI factors × the damage factors, supports degraded (:mod:`.damage`)."""
+    dmg = damage_factors(entries, day, node_x)
+    own = np.asarray(spec.element_ei_factors or np.ones(node_x.size - 1))
+    supports = damaged_supports(entries, day, spec.supports, spec.length)
+    changes: dict[str, Any] = {"element_ei_factors": tuple(float(f) for f in own * dmg)}
+    if supports != spec.supports:
+        changes["supports"] = supports
+    return replace(spec, **changes), dmg
+
+
 def segment_beam(camp: Campaign, temperature: float, day: float) -> tuple[BeamModel, float, FloatArray]:
     """(beam, E(T)/E0, damage factors per element) of the bridge at ``temperature`` and ``day``."""
     base = campaign_config(camp).beam
@@ -97,10 +120,37 @@ def segment_beam(camp: Campaign, temperature: float, day: float) -> tuple[BeamMo
     if not e_factor > 0.05:
         raise OutputError(f"temperature {temperature:.3g} °C gives E(T)/E0 = {e_factor:.3g}: "
                           "check stiffness.coefficient / freezing_coefficient")
-    dmg = damage_factors(camp.damage, day, base.node_x)
     own = np.asarray(base.spec.element_ei_factors or np.ones(base.n_elements))
-    spec = replace(base.spec, element_ei_factors=tuple(float(f) for f in own * e_factor * dmg))
+    scaled = replace(base.spec, element_ei_factors=tuple(float(f) for f in own * e_factor))
+    spec, dmg = apply_damage(scaled, camp.damage, day, base.node_x)
     return build_beam(spec), e_factor, dmg
+
+
+def check_damage(camp: Campaign) -> None:
+    """Refuse, with a :class:`CampaignError` naming the field, damage that does not fit the
+    bridge (a crack off the beam, a support degradation where there is no support, or of a
+    rigid support without ``stiffness``): every entry applied at its final level."""
+    base = campaign_config(camp).beam
+    for i, d in enumerate(camp.damage):
+        if d.x is not None and not 0.0 <= d.x <= base.length:
+            raise CampaignError(f"{camp.source}: damage[{i}].x = {d.x:g}: must lie on the bridge, "
+                                f"0 <= x <= {base.length:g} m")
+    try:
+        apply_damage(base.spec, camp.damage, math.inf, base.node_x)
+    except ScenarioError as exc:
+        raise CampaignError(f"{camp.source}: {exc}") from None
+
+
+def support_state(beam: BeamModel, entries: tuple[DamageGrowth, ...]) -> list[float | None]:
+    """Vertical stiffness [N/m] of the support of each ``support_degradation`` entry in
+    ``beam`` (None: rigid), None for the other entries."""
+    out: list[float | None] = []
+    for e in entries:
+        j = support_index(beam.spec.supports, e.x, beam.length) if (
+            e.kind is DamageKind.SUPPORT_DEGRADATION and e.x is not None) else None
+        k = beam.spec.supports[j].vertical_stiffness if j is not None else math.inf
+        out.append(None if math.isinf(k) else float(k))
+    return out
 
 
 def nominal_beam(camp: Campaign) -> BeamModel:
@@ -272,6 +322,9 @@ def _simulate_segment(camp: Campaign, index: int) -> SegmentData:
         "damage_levels": [d.level(mid_h / 24.0) for d in camp.damage],
         "damage_min_factor": float(dmg.min()),
         "element_ei_factors": [float(f) for f in e_factor * dmg],
+        "damage_state": [dict(e.state(mid_h / 24.0), **({"vertical_stiffness": k} if
+                                                        e.kind is DamageKind.SUPPORT_DEGRADATION else {}))
+                         for e, k in zip(camp.damage, support_state(beam, camp.damage), strict=True)],
         "true_frequencies_hz": [float(f) for f in freqs],
         "true_damping_ratios": [float(z) for z in modal_damping(beam, 2 * np.pi * freqs)],
         "flows_veh_h": camp.traffic.flows(when),

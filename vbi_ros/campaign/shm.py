@@ -5,17 +5,23 @@
    (block RMS ≤ ``shm.quiet_ratio`` × the median: passing vehicles dropped); tracked against
    the design model (the bridge at the reference temperature,
    undamaged: frequencies and mode shapes at the sensors), the only model the pipeline knows.
-2. **Temperature compensation**: on the training period (segments with mid-time before
-   ``shm.training_days``, every mode found), each frequency is regressed on the *measured*
-   temperature, f_k ≈ b0 + b1·T + b2·min(T − T_knee, 0) (the knee term only if the training data
-   have at least 5 segments below ``shm.freezing_knee``; a plain linear fit otherwise): the
-   static regression models of Peeters & De Roeck (2001) and H. Sohn, "Effects of environmental
-   and operational variability on structural health monitoring", Phil. Trans. R. Soc. A 365
-   (2007) 539–560. Residuals e_k = (f_k − f̂_k)/f̂_k.
-3. **Novelty**: Hotelling's T² of the residual vector against the training residuals' mean
-   and covariance, T² = (e − ē)ᵀ S⁻¹ (e − ē) (K. Worden, G. Manson, N.R.J. Fieller, "Damage
-   detection using outlier analysis", J. Sound Vib. 229 (2000) 647–667). Control limit for a
-   new observation (phase II, n training segments, p modes):
+2. **Temperature compensation** (``shm.compensation``):
+
+   * ``regression`` (default): on the training period (segments with mid-time before
+     ``shm.training_days``, every mode found), each frequency is regressed on the *measured*
+     temperature, f_k ≈ b0 + b1·T + b2·min(T − T_knee, 0) (the knee term only if the training
+     data have at least 5 segments below ``shm.freezing_knee``; a plain linear fit otherwise):
+     the static regression models of Peeters & De Roeck (2001) and H. Sohn, "Effects of
+     environmental and operational variability on structural health monitoring", Phil. Trans.
+     R. Soc. A 365 (2007) 539–560. Residuals e_k = (f_k − f̂_k)/f̂_k, p = modes variables.
+   * ``pca``: output-only, no temperature read (:mod:`.pca`; Yan, Kerschen, De Boe & Golinval,
+     MSSP 19 (2005) 847–864): principal components of the training frequencies, the first
+     ``shm.pca_components`` = k removed as the environment; the novelty variables are the p − k
+     minor scores (their training mean is zero, their covariance diag(λ_r)).
+3. **Novelty**: Hotelling's T² of the p novelty variables (p − k with PCA) against their
+   training mean and covariance, T² = (e − ē)ᵀ S⁻¹ (e − ē) (K. Worden, G. Manson, N.R.J.
+   Fieller, "Damage detection using outlier analysis", J. Sound Vib. 229 (2000) 647–667).
+   Control limit for a new observation (phase II, n training segments, p variables):
    UCL = p(n + 1)(n − 1)/(n(n − p)) · F_{1−α}(p, n − p). An **alarm** is raised at a segment
    when T² > UCL at ``shm.consecutive`` evaluated segments in a row ending there.
 
@@ -24,8 +30,8 @@ of the segment (bias, RMS and max of the relative error, share of segments where
 before the damage onset (after training): the share of segments above the UCL and the alarms
 (false alarms); after the onset: the first alarm, the detection delay [h] and the damage level
 then; and the smallest detectable damage: the smallest level δ of the campaign's first damage
-zone whose frequency shifts (design model, FE) put the mean residual on the control limit,
-T²(s(δ)) = UCL.
+entry (zone EI loss, support spring loss or crack depth ratio) whose frequency shifts (design
+model, FE) put the mean residual on the control limit, T²(s(δ)) = UCL.
 """
 
 from __future__ import annotations
@@ -41,17 +47,26 @@ import numpy as np
 import scipy.stats
 from numpy.typing import NDArray
 
-from vbi_ros.campaign.damage import DamageGrowth, GrowthLaw, damage_factors
+from vbi_ros.campaign.damage import DamageGrowth, GrowthLaw
 from vbi_ros.campaign.oma import ModeEstimate, ssi_cov, track_modes
+from vbi_ros.campaign.pca import PcaModel, fit_pca
 from vbi_ros.campaign.run import MANIFEST
 from vbi_ros.campaign.segment import (
     FORMAT_SUFFIX,
+    apply_damage,
     nominal_beam,
     read_segment,
     segment_index,
     segment_path,
 )
-from vbi_ros.campaign.spec import Campaign, CampaignError, ShmFields, parse_campaign, with_overrides
+from vbi_ros.campaign.spec import (
+    SHM_IDENTIFICATION_EXCLUDE,
+    Campaign,
+    CampaignError,
+    ShmFields,
+    parse_campaign,
+    with_overrides,
+)
 from vbi_ros.core.beam import BeamModel, build_beam
 from vbi_ros.io.atomic import write_json_atomic
 
@@ -90,7 +105,8 @@ def segment_files(camp: Campaign, folder: Path) -> list[Path]:
 
 
 def _shm_key(camp: Campaign) -> str:
-    return hashlib.sha256((camp.fingerprint() + camp.model.shm.model_dump_json()).encode()).hexdigest()[:16]
+    shm = camp.model.shm.model_dump_json(exclude=set(SHM_IDENTIFICATION_EXCLUDE))
+    return hashlib.sha256((camp.fingerprint() + shm).encode()).hexdigest()[:16]
 
 
 def identify_segment(beam: BeamModel, acc: FloatArray, fs: float, acc_x: FloatArray,
@@ -151,8 +167,15 @@ def _design(t: FloatArray, knee: float | None) -> FloatArray:
     return np.stack(cols, axis=1)
 
 
+def ucl_hotelling(p: int, n: int, alpha: float) -> float:
+    """Phase II control limit of Hotelling's T² for a new observation of ``p`` variables
+    against ``n`` training observations at false-alarm rate ``alpha`` (module docstring)."""
+    return p * (n + 1) * (n - 1) / (n * (n - p)) * float(scipy.stats.f.ppf(1 - alpha, p, n - p))
+
+
 def novelty(camp: Campaign, rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """Compensation and Hotelling T² of every row (module docstring)."""
+    """Compensation (``shm.compensation``: regression or PCA) and Hotelling T² of every row
+    (module docstring). ``metric`` M: T² of a mean residual shift s is sᵀ M s."""
     m = camp.model.shm
     f = np.array([r["frequencies_hz"] for r in rows], dtype=float).reshape(len(rows), m.modes)
     temp = np.array([r["temperature_measured"] for r in rows], dtype=float)
@@ -164,17 +187,26 @@ def novelty(camp: Campaign, rows: list[dict[str, Any]]) -> dict[str, Any]:
     if n < p + 5:
         raise CampaignError(f"shm.training_days = {m.training_days:g}: only {n} training segments with "
                             f"every mode identified; need at least {p + 5}")
-    knee = m.freezing_knee  # used if at least 5 training segments lie below it (module docstring)
-    if knee is not None and int((temp[train] < knee).sum()) < 5:
-        knee = None
-    x_all = _design(temp, knee)
-    chi = float(scipy.stats.chi2.ppf(TRIM_QUANTILE, p))
-    trimmed = 0
-    # Robust first pass (masking: one gross outlier inflates the covariance that should expose
-    # it): residuals further than TRIM_MAD robust standard deviations (1.4826·MAD) from their
-    # median in any mode are dropped before the classical fit.
-    coef = np.linalg.lstsq(x_all[train], f[train], rcond=None)[0]
-    r0 = (f - x_all @ coef)[train]
+    fit = _pca_novelty(f, ok, train, m.pca_components) if m.compensation == "pca" else \
+        _regression_novelty(f, temp, ok, train, m.freezing_knee)
+    t2 = fit["t2"]
+    n = fit["n_train"]
+    ucl = ucl_hotelling(fit["dims"], n, m.alpha)
+    above = np.where(ok, t2 > ucl, False)
+    alarm = np.zeros(len(rows), dtype=bool)
+    run = 0
+    for i in range(len(rows)):
+        if not ok[i]:
+            continue  # a missing estimate neither breaks nor extends a run
+        run = run + 1 if above[i] else 0
+        alarm[i] = run >= m.consecutive
+    return dict(fit, ucl=ucl, above=above, alarm=alarm, ok=ok, compensation=m.compensation)
+
+
+def _robust_screen(r0: FloatArray, train: NDArray[np.bool_], p: int) -> tuple[NDArray[np.bool_], int]:
+    """Robust first pass (masking: one gross outlier inflates the covariance that should expose
+    it): the training residuals ``r0`` further than TRIM_MAD robust standard deviations
+    (1.4826·MAD) from their median in any mode are dropped before the classical fit."""
     med = np.median(r0, axis=0)
     mad = 1.4826 * np.median(np.abs(r0 - med), axis=0)
     far = np.any(np.abs(r0 - med) > TRIM_MAD * np.maximum(mad, 1e-12), axis=1)
@@ -182,7 +214,21 @@ def novelty(camp: Campaign, rows: list[dict[str, Any]]) -> dict[str, Any]:
         idx = np.flatnonzero(train)
         train = train.copy()
         train[idx[far]] = False
-        trimmed += int(far.sum())
+        return train, int(far.sum())
+    return train, 0
+
+
+def _regression_novelty(f: FloatArray, temp: FloatArray, ok: NDArray[np.bool_], train: NDArray[np.bool_],
+                        freezing_knee: float | None) -> dict[str, Any]:
+    """Regression on the measured temperature, T² of the relative residuals (module docstring)."""
+    p = f.shape[1]
+    knee = freezing_knee  # used if at least 5 training segments lie below it (module docstring)
+    if knee is not None and int((temp[train] < knee).sum()) < 5:
+        knee = None
+    x_all = _design(temp, knee)
+    chi = float(scipy.stats.chi2.ppf(TRIM_QUANTILE, p))
+    coef = np.linalg.lstsq(x_all[train], f[train], rcond=None)[0]
+    train, trimmed = _robust_screen((f - x_all @ coef)[train], train, p)
     for _ in range(TRIM_PASSES + 1):
         coef = np.linalg.lstsq(x_all[train], f[train], rcond=None)[0]
         pred = x_all @ coef
@@ -197,38 +243,58 @@ def novelty(camp: Campaign, rows: list[dict[str, Any]]) -> dict[str, Any]:
             break
         train = train & ~outliers
         trimmed += int(outliers.sum())
-    n = int(train.sum())
-    ucl = p * (n + 1) * (n - 1) / (n * (n - p)) * float(scipy.stats.f.ppf(1 - m.alpha, p, n - p))
-    above = np.where(ok, t2 > ucl, False)
-    alarm = np.zeros(len(rows), dtype=bool)
-    run = 0
-    for i in range(len(rows)):
-        if not ok[i]:
-            continue  # a missing estimate neither breaks nor extends a run
-        run = run + 1 if above[i] else 0
-        alarm[i] = run >= m.consecutive
-    return {"t2": t2, "ucl": ucl, "trimmed": trimmed, "above": above, "alarm": alarm, "train": train, "ok": ok,
-            "coef": coef, "knee": knee, "resid": resid, "cov": cov, "mean": mean, "n_train": n,
-            "pred": pred}
+    return {"t2": t2, "trimmed": trimmed, "train": train, "coef": coef, "knee": knee, "resid": resid,
+            "cov": cov, "mean": mean, "n_train": int(train.sum()), "pred": pred, "dims": p,
+            "metric": np.linalg.inv(cov), "pca": None}
+
+
+def _pca_novelty(f: FloatArray, ok: NDArray[np.bool_], train: NDArray[np.bool_], k: int) -> dict[str, Any]:
+    """PCA compensation (:mod:`.pca`: the first ``k`` components removed), T² of the minor
+    scores; outliers trimmed as for the regression, with p − k degrees of freedom."""
+    p = f.shape[1]
+    dims = p - k
+    chi = float(scipy.stats.chi2.ppf(TRIM_QUANTILE, dims))
+
+    def apply(model: PcaModel) -> tuple[FloatArray, FloatArray]:
+        pred = np.full_like(f, np.nan)
+        t2 = np.full(f.shape[0], np.nan)
+        pred[ok] = model.environmental(f[ok])
+        t2[ok] = model.t2(f[ok])
+        return pred, t2
+
+    pred = apply(fit_pca(f[train], k))[0]
+    train, trimmed = _robust_screen(((f - pred) / pred)[train], train, p)
+    for _ in range(TRIM_PASSES + 1):
+        model = fit_pca(f[train], k)
+        pred, t2 = apply(model)
+        outliers = train & (t2 > chi)
+        if not outliers.any() or int((train & ~outliers).sum()) < p + 5:
+            break
+        train = train & ~outliers
+        trimmed += int(outliers.sum())
+    lam = model.variances[k:]
+    return {"t2": t2, "trimmed": trimmed, "train": train, "coef": None, "knee": None,
+            "resid": (f - pred) / pred, "cov": np.diag(lam), "mean": np.zeros(dims),
+            "n_train": int(train.sum()), "pred": pred, "dims": dims, "metric": model.metric, "pca": model}
 
 
 def smallest_detectable(camp: Campaign, nov: dict[str, Any]) -> dict[str, Any]:
-    """Smallest level of the first damage zone (or a global loss) with T²(s(δ)) ≥ UCL."""
+    """Smallest level of the first damage entry (or a global loss) with T²(s(δ)) ≥ UCL: the
+    EI loss of a zone, the loss of a support's spring, or a crack's depth ratio a/h."""
     base = nominal_beam(camp)
     p = camp.model.shm.modes
     f0 = base.frequencies_hz[:p]
     template = camp.damage[0] if camp.damage else DamageGrowth(0.0, 0.0, x=None)
-    inv = np.linalg.inv(nov["cov"])
+    inv = nov["metric"]
+    zone = {"x": template.x, "length": template.length}
     for level in np.arange(0.005, 0.9001, 0.005):
         entry = replace(template, fraction=float(level), onset_day=0.0, law=GrowthLaw.STEP)
-        dmg = damage_factors((entry,), 1.0, base.node_x)
-        own = np.asarray(base.spec.element_ei_factors or np.ones(base.n_elements))
-        beam = build_beam(replace(base.spec, element_ei_factors=tuple(float(x) for x in own * dmg)))
+        beam = build_beam(apply_damage(base.spec, (entry,), 1.0, base.node_x)[0])
         s = beam.frequencies_hz[:p] / f0 - 1.0
         if float(s @ inv @ s) >= nov["ucl"]:
             return {"level": float(level), "relative_shifts": [float(v) for v in s],
-                    "zone": {"x": template.x, "length": template.length}}
-    return {"level": None, "relative_shifts": None, "zone": {"x": template.x, "length": template.length}}
+                    "zone": zone, "type": template.type_name}
+    return {"level": None, "relative_shifts": None, "zone": zone, "type": template.type_name}
 
 
 def score_campaign(camp: Campaign, folder: Path, write: bool = True) -> dict[str, Any]:
@@ -275,8 +341,9 @@ def score_campaign(camp: Campaign, folder: Path, write: bool = True) -> dict[str
         "campaign": camp.name,
         "segments": len(rows),
         "training": {"days": m.training_days, "segments": nov["n_train"], "trimmed": nov["trimmed"],
-                     "knee": nov["knee"],
-                     "regression": [[float(c) for c in col] for col in nov["coef"].T]},
+                     "compensation": m.compensation, "knee": nov["knee"],
+                     "regression": None if nov["coef"] is None else [[float(c) for c in col] for col in nov["coef"].T],
+                     "pca": _pca_summary(nov["pca"])},
         "tracking": tracking,
         "control": {"ucl": float(nov["ucl"]), "alpha": m.alpha, "consecutive": m.consecutive},
         "false_alarms": {
@@ -297,12 +364,36 @@ def score_campaign(camp: Campaign, folder: Path, write: bool = True) -> dict[str
     return scores
 
 
+def _pca_summary(model: PcaModel | None) -> dict[str, Any] | None:
+    if model is None:
+        return None
+    return {"components_removed": model.k, "explained_variance": [float(v) for v in model.explained],
+            "mean_frequencies_hz": [float(v) for v in model.scale],
+            "directions": [[float(v) for v in col] for col in model.directions.T]}
+
+
+def compensation_line(training: dict[str, Any]) -> str:
+    """Which temperature compensation a score used, in one line."""
+    pca = training.get("pca")
+    if training.get("compensation") == "pca" and pca is not None:
+        k = pca["components_removed"]
+        share = 100 * sum(pca["explained_variance"][:k])
+        left = len(pca["explained_variance"]) - k
+        return (f"  compensation: PCA of the frequencies (output-only, Yan et al. 2005): first {k} "
+                f"component{'s' if k > 1 else ''} removed ({share:.1f} % of the training variance), "
+                f"T² of the {left} left")
+    knee = training.get("knee")
+    return ("  compensation: regression on the measured temperature, "
+            + (f"bilinear (knee at {knee:g} °C)" if knee is not None else "linear"))
+
+
 def summary_lines(s: dict[str, Any]) -> list[str]:
     """Human-readable lines of :func:`score_campaign`'s result."""
     lines = [f"{s['campaign']}: {s['segments']} segments, training {s['training']['segments']} "
              f"({s['training']['trimmed']} outliers trimmed) "
              f"(first {s['training']['days']:g} days), UCL {s['control']['ucl']:.2f} "
-             f"(alpha {s['control']['alpha']:g}, {s['control']['consecutive']} in a row)"]
+             f"(alpha {s['control']['alpha']:g}, {s['control']['consecutive']} in a row)",
+             compensation_line(s["training"])]
     for t in s["tracking"]:
         if t["bias_pct"] is None:
             lines.append(f"  f{t['mode']}: never identified")
@@ -324,6 +415,9 @@ def summary_lines(s: dict[str, Any]) -> list[str]:
             lines.append(f"  damage onset day {d['onset_day']:g}: not detected")
     sd = s["smallest_detectable_damage"]
     if sd["level"] is not None:
+        what = {"crack": "crack depth ratio a/h at x = {x}",
+                "support_degradation": "loss of the spring of the support at x = {x}",
+                }.get(sd.get("type", ""), "stiffness loss in the zone {zone}")
         lines.append(f"  smallest detectable damage (mean residual on the UCL): {100 * sd['level']:.1f} % "
-                     f"stiffness loss in the zone {sd['zone']}")
+                     + what.format(x=sd["zone"]["x"], zone=sd["zone"]))
     return lines

@@ -19,7 +19,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from vbi_ros.campaign.ambient import AmbientSpec
-from vbi_ros.campaign.damage import DamageGrowth, GrowthLaw
+from vbi_ros.campaign.damage import DamageGrowth, DamageKind, GrowthLaw
 from vbi_ros.campaign.environment import StiffnessLaw, TemperatureModel
 from vbi_ros.campaign.traffic import DEFAULT_HOURLY, DEFAULT_WEEKDAY, TrafficProfile
 from vbi_ros.errors import ScenarioError, shown
@@ -81,24 +81,44 @@ class AmbientFields(_Strict):
         return self
 
 
+DamageType = Literal["stiffness_loss", "global_stiffness_loss", "support_degradation", "crack"]
+
+
 class DamageFields(_Strict):
-    type: Literal["stiffness_loss", "global_stiffness_loss"] = "stiffness_loss"
+    type: DamageType = "stiffness_loss"
     x: Finite | None = None
     length: NonNegative = 0.0
     fraction: Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)]
     onset_day: NonNegative
     growth: GrowthLaw = GrowthLaw.STEP
     growth_days: NonNegative = 0.0
+    depth: Positive | None = None            # m, crack: section depth h
+    stiffness: Positive | None = None        # N/m, support_degradation: spring at the onset
 
     @model_validator(mode="after")
     def _zone(self) -> DamageFields:
-        if self.type == "stiffness_loss" and self.x is None:
-            raise ValueError("'stiffness_loss' needs 'x' (the zone centre, m)")
+        if self.type != "global_stiffness_loss" and self.x is None:
+            what = {"stiffness_loss": "the zone centre", "support_degradation": "the support's position",
+                    "crack": "the crack's position"}[self.type]
+            raise ValueError(f"'{self.type}' needs 'x' ({what}, m)")
         if self.type == "global_stiffness_loss" and self.x is not None:
             raise ValueError("'global_stiffness_loss' takes no 'x'")
+        if self.type in ("support_degradation", "crack") and self.length != 0:
+            raise ValueError(f"'{self.type}' takes no 'length'" + (
+                " (the crack's zone is 1.5 x depth on each side)" if self.type == "crack" else ""))
+        if self.type == "crack" and self.depth is None:
+            raise ValueError("'crack' needs 'depth' (the section depth h, m; fraction is the crack depth ratio a/h)")
+        if self.type != "crack" and self.depth is not None:
+            raise ValueError(f"'depth' is a field of 'crack', not of '{self.type}'")
+        if self.type != "support_degradation" and self.stiffness is not None:
+            raise ValueError(f"'stiffness' is a field of 'support_degradation', not of '{self.type}'")
         if self.growth is not GrowthLaw.STEP and self.growth_days <= 0:
             raise ValueError(f"growth '{self.growth.value}' needs growth_days > 0")
         return self
+
+
+DAMAGE_OPTIONAL = ("depth", "stiffness")
+"""Damage fields left out of the fingerprint when unset (they came after campaigns existed)."""
 
 
 Direction = Literal["left_to_right", "right_to_left"]
@@ -136,6 +156,19 @@ class ShmFields(_Strict):
     quiet_ratio: NonNegative = 1.2           # 0: every block; else drop vehicle-dominated blocks
     quiet_block: Positive = 10.0             # s
     freezing_knee: Finite | None = 0.0
+    compensation: Literal["regression", "pca"] = "regression"
+    pca_components: Annotated[int, Field(ge=1, le=5)] = 1
+
+    @model_validator(mode="after")
+    def _pca(self) -> ShmFields:
+        if self.compensation == "pca" and self.pca_components >= self.modes:
+            raise ValueError(f"pca_components ({self.pca_components}) must be less than modes ({self.modes}): "
+                             "the novelty index is built from the components left after removing them")
+        return self
+
+
+SHM_IDENTIFICATION_EXCLUDE = frozenset({"compensation", "pca_components"})
+"""Fields of ``shm`` the identification does not read (left out of its cache key)."""
 
 
 SegmentFormat = Literal["npz", "parquet", "bag"]
@@ -266,8 +299,11 @@ class Campaign:
 
     @cached_property
     def damage(self) -> tuple[DamageGrowth, ...]:
+        kinds = {"stiffness_loss": DamageKind.STIFFNESS_LOSS, "global_stiffness_loss": DamageKind.STIFFNESS_LOSS,
+                 "support_degradation": DamageKind.SUPPORT_DEGRADATION, "crack": DamageKind.CRACK}
         return tuple(DamageGrowth(d.fraction, d.onset_day, d.growth, d.growth_days,
-                                  d.x if d.type == "stiffness_loss" else None, d.length)
+                                  d.x if d.type != "global_stiffness_loss" else None, d.length,
+                                  kinds[d.type], d.depth or 0.0, d.stiffness)
                      for d in self.model.damage)
 
     @cached_property
@@ -295,6 +331,10 @@ class Campaign:
     def _fingerprint_with(self, output: dict[str, list[str]]) -> str:
         data = self.model.model_dump(mode="json", exclude={"shm", "description", "days"})
         data["output"] = output
+        for d in data["damage"]:
+            for key in DAMAGE_OPTIONAL:
+                if d.get(key) is None:
+                    d.pop(key, None)
         bridge = self.bridge_path.read_bytes() if self.bridge_path.is_file() else b""
         blob = json.dumps(data, sort_keys=True).encode() + b"\0" + bridge
         if self.temperature.csv_path:
