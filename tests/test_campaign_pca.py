@@ -7,6 +7,7 @@ validation in the campaign YAML, and the score's report of the compensation used
 
 from __future__ import annotations
 
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +48,9 @@ def synthetic(seed: int = 7) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def rows_of(day: np.ndarray, temp: np.ndarray, f: np.ndarray) -> list[dict[str, Any]]:
-    return [{"index": i, "start": f"day {day[i]:.3f}", "mid_day": float(day[i]), "temperature_measured": float(temp[i]),
+    t0 = datetime(2026, 9, 7, tzinfo=UTC)
+    return [{"index": i, "start": (t0 + timedelta(days=float(day[i]))).isoformat(), "mid_day": float(day[i]),
+             "temperature_measured": float(temp[i]),
              "temperature": float(temp[i]), "frequencies_hz": [float(v) for v in f[i]],
              "true_frequencies_hz": [float(v) for v in f[i]], "damage_levels": [0.1 if day[i] >= ONSET else 0.0],
              "damping": [0.01] * 3, "mac": [1.0] * 3, "count": [10] * 3, "e_factor": 1.0, "vehicles": 0}
@@ -158,8 +161,9 @@ def test_pca_field_errors(fields: dict[str, Any], message: str) -> None:
 
 
 def test_yaml_selects_pca(tmp_path: Path) -> None:
-    text = QUICK.read_text(encoding="utf-8").replace("  consecutive: 3\n",
-                                                     "  consecutive: 3\n  compensation: pca\n  pca_components: 1\n")
+    lines = [line for line in QUICK.read_text(encoding="utf-8").splitlines() if "compensation:" not in line]
+    at = lines.index("  consecutive: 3") + 1
+    text = "\n".join([*lines[:at], "  compensation: pca", "  pca_components: 1", *lines[at:]]) + "\n"
     path = tmp_path / "q.yaml"
     path.write_text(text, encoding="utf-8")
     (tmp_path / "z24_bridge.yaml").write_bytes((QUICK.parent / "z24_bridge.yaml").read_bytes())
@@ -169,3 +173,15 @@ def test_yaml_selects_pca(tmp_path: Path) -> None:
     base = load_campaign(QUICK)
     assert camp.fingerprint() == with_overrides(base, shm__compensation="pca").fingerprint()
     assert shm._shm_key(with_overrides(base, shm__compensation="pca")) == shm._shm_key(base)
+
+
+def test_plots_with_pca(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    import vbi_ros.campaign.plots as plots
+
+    day, temp, f = synthetic()
+    rows = rows_of(day, temp, f)
+    monkeypatch.setattr(plots, "identify_folder", lambda camp, folder: rows)
+    paths = plots.plot_campaign(pca_campaign(), tmp_path, tmp_path / "plots")
+    assert [p.name for p in paths] == ["frequencies_vs_time.png", "frequencies_vs_temperature.png",
+                                       "control_chart.png"]
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in paths)

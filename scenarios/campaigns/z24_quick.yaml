@@ -33,6 +33,9 @@ ambient:
   band: [0.5, 30.0]              # Hz
 damage:
   - {type: stiffness_loss, x: 29.0, length: 6.0, fraction: 0.10, onset_day: 5.0, growth: step}
+  # other kinds (docs/campaigns.md): a support that softens, a crack of depth ratio a/h
+  # - {type: support_degradation, x: 58.0, stiffness: 1.0e10, fraction: 0.9, onset_day: 5.0}
+  # - {type: crack, x: 29.0, depth: 1.6, fraction: 0.3, onset_day: 5.0}
 traffic:
   peak_flow: {left_to_right: 600, right_to_left: 600}
 sensors:
@@ -43,5 +46,6 @@ shm:
   training_days: 3.0
   alpha: 0.01
   consecutive: 3
+  compensation: regression       # or pca (output-only, no temperature): with pca_components: 1
 output:
   formats: [npz]

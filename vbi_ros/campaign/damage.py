@@ -19,9 +19,8 @@ truth. What the level d means depends on the kind:
   stiffness k(t) = k₀·(1 − d(t)) [N/m] (its rotational stiffness unchanged), k₀ = ``stiffness``
   or, if that is None, the scenario support's own finite vertical stiffness. Before the onset
   the support is the scenario's (a rigid pin stays rigid): choose k₀ well above the bridge's
-  stiffness at the support (for the Z24-like bridge k₀ = 1e10 N/m moves f1 by < 0.1 %) so that
-  the onset itself is not a step. Bearing degradation seen as softening support springs is the
-  usual model (e.g. the settlement of Z24's pier, Peeters & De Roeck 2001).
+  stiffness at the support (at the end support of the Z24-like bridge k₀ = 1e10 N/m moves f1
+  by 0.04 %, f3 by 0.4 %) so that the onset itself is a small step.
 * ``crack``: an open crack of depth ratio a/h = d at ``x`` in a section of depth h = ``depth``
   [m], modelled as the local loss of flexural rigidity of M.K. Christides and A.D.S. Barr
   ("One-dimensional theory of cracked Bernoulli-Euler beams", Int. J. Mech. Sci. 26 (1984)
@@ -29,7 +28,7 @@ truth. What the level d means depends on the kind:
   "Simplified models for the location of cracks in beam structures using measured vibration
   data", J. Sound Vib. 251 (2002) 13–38: EI falls linearly from EI₀ at |ξ − x| = l_c to
   EI_c = EI₀·(1 − a/h)³ at the crack (I of the remaining ligament of a rectangular section),
-  l_c = 1.5·h on each side (their α = 0.667, l_c = h/α):
+  l_c = 1.5·h on each side:
   EI(ξ)/EI₀ = 1 − (1 − (1 − a/h)³)·max(0, 1 − |ξ − x|/l_c). The FE elements have a constant
   EI each: the harmonic mean of the profile over the element, its flexibility-equivalent EI
   (exact for a constant moment over the element: the rotation ∫M/EI dξ). It converges much

@@ -16,7 +16,15 @@ from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializerFunctionWrapHandler,
+    ValidationError,
+    model_serializer,
+    model_validator,
+)
 
 from vbi_ros.campaign.ambient import AmbientSpec
 from vbi_ros.campaign.damage import DamageGrowth, DamageKind, GrowthLaw
@@ -116,9 +124,19 @@ class DamageFields(_Strict):
             raise ValueError(f"growth '{self.growth.value}' needs growth_days > 0")
         return self
 
+    @model_serializer(mode="wrap")
+    def _without_unset(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        # the fields that came after campaigns existed are dumped only when set, so that a
+        # campaign without them keeps its fingerprint (folders written before resume)
+        out: dict[str, Any] = handler(self)
+        for key in DAMAGE_OPTIONAL:
+            if out.get(key) is None:
+                out.pop(key, None)
+        return out
+
 
 DAMAGE_OPTIONAL = ("depth", "stiffness")
-"""Damage fields left out of the fingerprint when unset (they came after campaigns existed)."""
+"""Damage fields left out of the dump (and so of the fingerprint) when unset."""
 
 
 Direction = Literal["left_to_right", "right_to_left"]
@@ -331,10 +349,6 @@ class Campaign:
     def _fingerprint_with(self, output: dict[str, list[str]]) -> str:
         data = self.model.model_dump(mode="json", exclude={"shm", "description", "days"})
         data["output"] = output
-        for d in data["damage"]:
-            for key in DAMAGE_OPTIONAL:
-                if d.get(key) is None:
-                    d.pop(key, None)
         bridge = self.bridge_path.read_bytes() if self.bridge_path.is_file() else b""
         blob = json.dumps(data, sort_keys=True).encode() + b"\0" + bridge
         if self.temperature.csv_path:
