@@ -141,15 +141,17 @@ def check_damage(camp: Campaign) -> None:
         raise CampaignError(f"{camp.source}: {exc}") from None
 
 
-def support_state(beam: BeamModel, entries: tuple[DamageGrowth, ...]) -> list[float | None]:
-    """Vertical stiffness [N/m] of the support of each ``support_degradation`` entry in
-    ``beam`` (None: rigid), None for the other entries."""
-    out: list[float | None] = []
+def damage_truth(beam: BeamModel, entries: tuple[DamageGrowth, ...], day: float) -> list[dict[str, Any]]:
+    """The ``damage_state`` ground truth: :meth:`DamageGrowth.state` of each entry at ``day``,
+    a support entry with its support's vertical stiffness [N/m] in ``beam`` (None: rigid)."""
+    out = []
     for e in entries:
-        j = support_index(beam.spec.supports, e.x, beam.length) if (
-            e.kind is DamageKind.SUPPORT_DEGRADATION and e.x is not None) else None
-        k = beam.spec.supports[j].vertical_stiffness if j is not None else math.inf
-        out.append(None if math.isinf(k) else float(k))
+        rec = e.state(day)
+        if e.kind is DamageKind.SUPPORT_DEGRADATION and e.x is not None:
+            j = support_index(beam.spec.supports, e.x, beam.length)
+            k = beam.spec.supports[j].vertical_stiffness if j is not None else math.inf
+            rec["vertical_stiffness"] = None if math.isinf(k) else float(k)
+        out.append(rec)
     return out
 
 
@@ -322,9 +324,7 @@ def _simulate_segment(camp: Campaign, index: int) -> SegmentData:
         "damage_levels": [d.level(mid_h / 24.0) for d in camp.damage],
         "damage_min_factor": float(dmg.min()),
         "element_ei_factors": [float(f) for f in e_factor * dmg],
-        "damage_state": [dict(e.state(mid_h / 24.0), **({"vertical_stiffness": k} if
-                                                        e.kind is DamageKind.SUPPORT_DEGRADATION else {}))
-                         for e, k in zip(camp.damage, support_state(beam, camp.damage), strict=True)],
+        "damage_state": damage_truth(beam, camp.damage, mid_h / 24.0),
         "true_frequencies_hz": [float(f) for f in freqs],
         "true_damping_ratios": [float(z) for z in modal_damping(beam, 2 * np.pi * freqs)],
         "flows_veh_h": camp.traffic.flows(when),
