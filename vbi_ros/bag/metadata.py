@@ -25,6 +25,7 @@ import yaml
 
 from vbi_ros.bag.errors import BagError, BagMetadataError, one_line, show
 from vbi_ros.bag.qos import QosProfile, dump_profiles, parse_profiles
+from vbi_ros.bag.yamltext import dump_block
 
 METADATA_FILENAME = "metadata.yaml"
 METADATA_VERSION = 9
@@ -123,14 +124,7 @@ class BagMetadata:
 
 def dump_yaml(data: Any) -> str:
     """YAML text in block style, keys in insertion order, never with ``&id`` aliases."""
-
-    class _NoAliasDumper(yaml.SafeDumper):  # type: ignore[misc]
-        def ignore_aliases(self, data: Any) -> bool:
-            return True
-
-    text: str = yaml.dump(data, Dumper=_NoAliasDumper, sort_keys=False, default_flow_style=False,
-                     allow_unicode=True, width=4096)
-    return text
+    return dump_block(data)
 
 
 def serialize_metadata(metadata: BagMetadata) -> str:

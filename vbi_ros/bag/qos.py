@@ -13,12 +13,15 @@ when all recorded publishers agree, with the default history (keep last 10).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from enum import Enum
 from typing import Any
 
 import yaml
+
+from vbi_ros.bag.yamltext import dump_block
 
 INFINITE_NS = 9_223_372_036_854_775_807
 """``RMW_DURATION_INFINITE`` in nanoseconds (``{sec: 9223372036, nsec: 854775807}``)."""
@@ -150,12 +153,20 @@ def profile_to_dict(profile: QosProfile) -> dict[str, Any]:
 
 
 def dump_profiles(profiles: Sequence[QosProfile]) -> str:
-    """Serialise profiles as rosbag2 v9 does: a YAML block sequence, as one string."""
+    """Serialise profiles as rosbag2 v9 does: a YAML block sequence, as one string.
+
+    Memoised: the topics of a long recording share a handful of QoS sets, and every topic is
+    serialised twice (channel record, metadata), so a bag of thousands of topics needs the
+    emitter only a few times and holds one string per set.
+    """
+    return _dump_profiles(tuple(profiles))
+
+
+@functools.lru_cache(maxsize=256)
+def _dump_profiles(profiles: tuple[QosProfile, ...]) -> str:
     if not profiles:
         return "[]"
-    text: str = yaml.safe_dump(
-        [profile_to_dict(p) for p in profiles], sort_keys=False, default_flow_style=False
-    )
+    text = dump_block([profile_to_dict(p) for p in profiles], allow_unicode=False, width=80)
     return text.rstrip("\n")
 
 

@@ -1,0 +1,45 @@
+"""YAML text for bag metadata, emitted by libyaml when PyYAML was built with it.
+
+``metadata.yaml`` and the MCAP ``serialized_metadata`` of a bag list every topic with its
+offered QoS profiles; a long random-traffic recording has thousands of topics (four per
+vehicle). PyYAML's pure-Python emitter needed about 5 ms a topic on the project machine, so
+closing a bag of 4000 topics took longer than the launcher's SIGINT grace period and the
+recorder was killed with the bag unclosed. libyaml's emitter (``yaml.CSafeDumper``) writes the
+same text several times faster; PyYAML's own emitter is the fallback when libyaml is missing.
+``tests/test_bag_yamltext.py`` holds the two to the same text.
+
+Output: block style, keys in insertion order, no ``&id`` aliases, lines up to 4096 characters.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import yaml
+
+_BASE: type[Any] = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+HAS_LIBYAML: bool = _BASE is not yaml.SafeDumper
+"""True when the fast emitter is in use."""
+
+
+class _NoAlias(_BASE):  # type: ignore[misc]  # the base depends on the build
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
+class _PurePythonNoAlias(yaml.SafeDumper):  # type: ignore[misc]
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
+def dump_block(data: Any, *, pure_python: bool = False, allow_unicode: bool = True,
+               width: int = 4096) -> str:
+    """``data``, a mapping or a sequence of dicts, lists, str, int, float, bool and None, as
+    block-style YAML text.
+
+    ``pure_python`` forces PyYAML's own emitter (the reference the fast one is tested against).
+    """
+    dumper = _PurePythonNoAlias if pure_python or not HAS_LIBYAML else _NoAlias
+    text: str = yaml.dump(data, Dumper=dumper, sort_keys=False, default_flow_style=False,
+                          allow_unicode=allow_unicode, width=width)
+    return text
