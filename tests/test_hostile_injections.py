@@ -59,10 +59,10 @@ HOSTILE: list[tuple[str, str | bytes, str]] = [
 
 @pytest.mark.parametrize(("label", "raw", "message"), HOSTILE, ids=[h[0] for h in HOSTILE])
 def test_each_hostile_injection_gets_one_clear_line(label: str, raw: str | bytes, message: str) -> None:
-    start = time.perf_counter()
+    start = time.process_time()
     with pytest.raises(InjectionError) as info:
         parse_injection(raw, now=2.0, end=30.0)
-    assert time.perf_counter() - start < 0.5, label  # bounded work, even for 400 kB of brackets
+    assert time.process_time() - start < 0.5, label  # bounded work (CPU s), even for 400 kB of brackets
     text = str(info.value)
     assert message in text, text
     assert "\n" not in text and len(text) < 400, text

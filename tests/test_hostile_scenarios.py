@@ -95,14 +95,18 @@ GENERATED: dict[str, tuple[str | bytes, str]] = {
     "zeros.yaml": (b"\x00" * 100_000, r"the file holds NUL bytes"),
 }
 
-#: Files whose library call must end well within a second (measured: milliseconds).
+#: Files whose library call must end well within a second (measured: milliseconds). The bounds
+#: are on this process's CPU time (``time.process_time``), not the wall clock: they catch a
+#: reader that expands billion laughs or a huge message (150 s before the limits), and other
+#: processes on a busy machine do not count against them (a 1 s wall-clock bound failed at a
+#: load average of 11 on 2 cores).
 PATHOLOGICAL = {"billion_laughs_name.yaml", "billion_laughs_vehicles.yaml", "billion_laughs_merge.yaml",
                 "recursive_alias.yaml", "deep_alias_chain.yaml", "huge_integer.yaml", "tiny_dt.yaml",
                 "huge_duration.yaml", "crawling_vehicle.yaml", *GENERATED}
 WALL_LIMIT_S = 1.0
 SLOW_LIMIT_S = {"many_nodes.yaml": 10.0}
 """The worst case of the node limit (50 000 nodes composed before it stops) takes about
-0.3 s on an idle machine; the bound leaves room for a loaded one."""
+0.3 s of CPU; the bound leaves room for a slow one."""
 
 #: Run through the real console script too (a process of their own: no traceback anywhere).
 SUBPROCESS_FILES = ["billion_laughs_name.yaml", "huge_modulus.yaml", "dup_key_elements.yaml", "utf16.yaml",
@@ -143,10 +147,10 @@ ALL = FILES + sorted(GENERATED)
 @pytest.mark.parametrize("name", ALL)
 def test_library_refuses_with_one_line(name: str, tmp_path: Path) -> None:
     path = corpus_file(name, tmp_path)
-    start = time.perf_counter()
+    start = time.process_time()
     with pytest.raises(VbiError) as info:
         run(build_config(load_scenario(path)))  # run() checks the budget before allocating
-    elapsed = time.perf_counter() - start
+    elapsed = time.process_time() - start
     message = str(info.value)
     assert "\n" not in message and len(message) < 600, message[:700]
     assert re.search(expected(name), message), message
@@ -169,11 +173,11 @@ def test_cli_status_2_one_line_nothing_written(name: str, command: str, tmp_path
     argv = ["simulate", str(path), "-o", str(out)] if command == "simulate" else \
         ["launch", str(path), "--dry-run"]
     caplog.set_level(logging.WARNING)
-    start = time.perf_counter()
+    start = time.process_time()
     with warnings.catch_warnings(record=True) as caught:  # a warning would be another line
         warnings.simplefilter("always")
         status = main(argv)
-    elapsed = time.perf_counter() - start
+    elapsed = time.process_time() - start
     assert not caught, [str(w.message) for w in caught]
     captured = capsys.readouterr()
     assert status == 2
@@ -252,12 +256,12 @@ def test_shown_is_bounded() -> None:
     huge: list[Any] = []
     for _ in range(30):  # 2**30 leaves through shared references, like billion laughs
         huge = [huge, huge]
-    start = time.perf_counter()
+    start = time.process_time()
     for value in (huge, "x" * 10_000_000, 10 ** 5000, b"\xff" * 10_000_000, {"k": huge},
                   float("nan"), "a\nb"):
         text = shown(value)
         assert len(text) <= 100 and "\n" not in text
-    assert time.perf_counter() - start < 1.0
+    assert time.process_time() - start < 1.0
     assert shown("tank") == "'tank'" and shown(-10500) == "-10500" and shown([750, 750]) == "[750, 750]"
 
 
@@ -402,10 +406,10 @@ def test_truncated_or_spliced_scenario_is_vbierror_or_valid(cut: int, junk: str)
 def test_text_of_yaml_documents_with_aliases_is_bounded() -> None:
     """Every way of multiplying nodes with aliases stops at the node limit, fast."""
     layers = "".join(f"l{k}: &l{k} [" + ", ".join([f"*l{k-1}"] * 3) + "]\n" for k in range(1, 12))
-    start = time.perf_counter()
+    start = time.process_time()
     with pytest.raises(ScenarioError, match=f"more than {MAX_YAML_NODES} YAML nodes"):
         parse_scenario("l0: &l0 [x]\n" + layers, CORPUS)
-    assert time.perf_counter() - start < WALL_LIMIT_S
+    assert time.process_time() - start < WALL_LIMIT_S
 
 
 # ------------------------------------------------------------ the same reader elsewhere
@@ -424,10 +428,10 @@ def test_sweep_files_and_their_base_are_read_within_the_limits(tmp_path: Path) -
     bad_base = tmp_path / "laughs.yaml"
     bad_base.write_text(GENERATED["billion_laughs_11.yaml"][0])
     sweep.write_text(f"base: {bad_base}\ngrid:\n  bridge.elements: [10, 20]\n")
-    start = time.perf_counter()
+    start = time.process_time()
     with pytest.raises(SweepError, match=r"base = '.*laughs\.yaml': .*more than 50000 YAML nodes"):
         load_sweep(sweep)
-    assert time.perf_counter() - start < WALL_LIMIT_S
+    assert time.process_time() - start < WALL_LIMIT_S
 
 
 def test_vehicle_presets_are_read_within_the_limits(tmp_path: Path) -> None:
