@@ -160,9 +160,23 @@ def test_record_round_trip(ros_domain_id: int, tmp_path: Path) -> None:
             delay = start + (k + 1) / hz - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
-        spin_until(executor, lambda: any(
-            any(kv.key == "messages_written" and int(kv.value) >= n for kv in s.values)
-            for d in diagnostics for s in d.status), 10.0, "diagnostics with all messages", log)
+        # Stop only once the recorder has everything in flight: every message received, or
+        # (the best-effort /imu may lose one) the count at least the reliable topics' plus
+        # 98 % of /imu and unchanged over two diagnostics. "written >= n" was true long before
+        # the end (it counts all three topics), and a busy machine lost the last /clock tick.
+        published = n + n // 5 + n
+
+        def received() -> list[int]:
+            return [int(kv.value) for d in diagnostics for st in d.status for kv in st.values
+                    if kv.key == "messages_received"]
+
+        def settled() -> bool:
+            seen = received()
+            if seen and seen[-1] == published:
+                return True
+            return len(seen) >= 2 and seen[-1] == seen[-2] >= n + n // 5 + 0.98 * n
+
+        spin_until(executor, settled, 30.0, "diagnostics with every message received", log)
         assert stop(recorder, signal.SIGINT) == 0, log.read_text()
 
     text = log.read_text()
