@@ -142,6 +142,8 @@ def test_a_running_solver_counts_hostile_injections_and_carries_on(ros_domain_id
     every bad message is counted, the admission limit holds and nothing is silently lost."""
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.duration import Duration
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
     from std_msgs.msg import String
 
     from conftest import SCENARIOS
@@ -159,19 +161,39 @@ def test_a_running_solver_counts_hostile_injections_and_carries_on(ros_domain_id
         lst.listen(DiagnosticArray, "/diagnostics", "diagnostics")
         lst.listen(String, "/ground_truth/vehicle_list", "latched")
         inject = lst.publisher(String, "/traffic/inject")
+        # An open-ended run (duration 0) ended once every message is accounted for: on a busy
+        # machine the 2 303 messages took longer to arrive than a fixed 6 s run lasted.
         solver = node_process("vbi_ros.nodes.bridge_solver", {
-            "scenario": str(e01), "rtf": 1.0, "duration": 6.0, "scenario_vehicles": False,
+            "scenario": str(e01), "rtf": 1.0, "duration": 0.0, "scenario_vehicles": False,
             "wait_for_nodes": "[test_listener]", "max_vehicles": 20})
+        sent = [*killers, *flood, *cars]
+
+        def status() -> dict[str, str]:
+            last = lst.messages["/diagnostics"][-1] if lst.messages["/diagnostics"] else None
+            return {kv.key: kv.value for kv in last.status[0].values} if last else {}
+
+        def accounted() -> bool:
+            values = status()
+            return "rejected_injections" in values and int(values["rejected_injections"]) + len(
+                lst.messages["/ground_truth/vehicle_list"]) >= len(sent)
+
         try:
             assert lst.wait_until(lambda: inject.get_subscription_count() >= 1, timeout=60)
-            sent = [*killers, *flood, *cars]
             for k, text in enumerate(sent):
                 inject.publish(String(data=text))
                 if k % 500 == 499:  # the writer keeps 1000: never overwrite what is not yet acked
                     assert inject.wait_for_all_acked(Duration(seconds=60))
+            assert lst.wait_until(accounted, timeout=120), status()
+            with lst._lock:
+                end = float(status()["sim_time"]) + 1.0
+            client = AsyncParameterClient(lst.node, "bridge_solver")
+            assert client.wait_for_services(timeout_sec=30)
+            future = client.set_parameters([Parameter("duration", value=end)])
+            assert lst.wait_until(future.done, timeout=30)
+            assert all(r.successful for r in future.result().results), future.result()
             assert solver.wait(timeout=120) == 0
             done = lst.wait_until(lambda: any(
-                {kv.key: kv.value for kv in m.status[0].values}.get("sim_time") == "6.000000"
+                {kv.key: kv.value for kv in m.status[0].values}.get("sim_time") == f"{end:.6f}"
                 for m in lst.messages["/diagnostics"]), timeout=10)
         finally:
             out = stop(solver)
