@@ -322,6 +322,19 @@ def test_live_e01_record_read_and_replay(ros_domain_id: int, tmp_path: Path) -> 
         assert played[topic] == want, topic
 
 
+def flushed_seconds(path: Path, topic: str, period: float) -> float:
+    """Sim seconds of ``topic`` in the complete chunks of a file being written [s]."""
+    from vbi_ros.bag.errors import BagError
+    from vbi_ros.bag.scan import scan_file
+
+    try:
+        scan = scan_file(path)
+    except (BagError, FileNotFoundError):
+        return 0.0
+    ids = [cid for cid, ch in scan.channels.items() if ch.topic == topic]
+    return sum(scan.channel_counts.get(cid, 0) for cid in ids) * period
+
+
 def test_recorder_killed_mid_run_then_recovered(ros_domain_id: int, tmp_path: Path) -> None:
     """SIGKILL the recorder while bridge_solver streams E01 at rtf 1; recover; both readers
     then see every message up to the last flush, in order and unchanged."""
@@ -339,7 +352,11 @@ def test_recorder_killed_mid_run_then_recovered(ros_domain_id: int, tmp_path: Pa
         while b"log times come from /clock" not in rec_log.read_bytes():
             assert time.monotonic() < deadline and recorder.poll() is None, rec_log.read_text()
             time.sleep(0.05)
-        time.sleep(1.5)  # about 1.5 s of sim time recorded
+        # Kill once the file holds at least 1 s of strain data in complete chunks (the
+        # recorder flushes every 0.2 s): what a fixed wait could not promise on a busy machine.
+        while flushed_seconds(bag / "killed_0.mcap", strain_topic, cat.publish_period) < 1.0:
+            assert time.monotonic() < deadline and recorder.poll() is None, rec_log.read_text()
+            time.sleep(0.05)
         os.killpg(recorder.pid, signal.SIGKILL)
         recorder.wait(timeout=10)
         assert solver.wait(timeout=30) == 0, sol_log.read_text()
