@@ -97,3 +97,20 @@ def test_vehicle_list_entry_errors() -> None:
         ros_decode.vehicle_info(json.dumps({**good, "static_axle_loads": [1.0]}))
     with pytest.raises(VbiError, match="vehicle list entry"):  # what the viewers catch
         ros_decode.vehicle_info("{")
+
+
+def test_field_errors_carry_the_field_the_value_and_what_is_allowed(tmp_path: Any) -> None:
+    from vbi_ros.errors import ScenarioError, field_error
+    from vbi_ros.scenario.load import parse_scenario
+
+    error = field_error(ScenarioError, "bridge.length", -3.0, "must be > 0 m")
+    assert (error.field, error.value, error.allowed) == ("bridge.length", -3.0, "must be > 0 m")
+    assert str(error) == "bridge.length = -3.0: must be > 0 m"
+    from conftest import SCENARIOS
+
+    text = (SCENARIOS / "e01_example.yaml").read_text().replace("elements: ", "elements: -", 1)
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(text, SCENARIOS, "e01")
+    assert info.value.field is not None and info.value.field.endswith("elements")
+    assert isinstance(info.value.value, int) and info.value.value < 0
+    assert f"{info.value.field} = {info.value.value}" in str(info.value)

@@ -199,8 +199,12 @@ def test_non_finite_state_raises_at_the_same_step() -> None:
         st = CoupledStepper(base.beam, _BrokenProfile(), StepperOptions(1e-3, solver=kind))
         st.add_vehicle(base.vehicles[0].model, constant_speed(0.0, Direction.LEFT_TO_RIGHT, 10.0))
         st.advance(100)
-        with pytest.raises(SolverError, match="non-finite"):
+        with pytest.raises(SolverError, match="non-finite") as info:
             st.advance(1000)
         failed.append((st.step_index, st.t))
+        # the structured fields say the same as the message
+        assert (info.value.step, info.value.t) == (st.step_index, st.t)
+        assert info.value.vehicles == (st.vehicles[0].name,)
+        assert f"step {info.value.step}" in str(info.value)
     assert failed[0] == failed[1]
     assert 499 <= failed[0][0] <= 501  # the front wheel reaches x = 5 m at t = 0.5 s

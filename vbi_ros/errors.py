@@ -15,7 +15,15 @@ SHOWN_VALUE_CHARS = 100
 
 
 class VbiError(Exception):
-    """Base class of every error raised by vbi_ros."""
+    """Base class of every error raised by vbi_ros.
+
+    An error about one input field (built by :func:`field_error`) carries it: ``field`` (its
+    dotted path), ``value`` (as given) and ``allowed`` (what would be accepted); None otherwise.
+    """
+
+    field: str | None = None
+    value: object = None
+    allowed: str | None = None
 
 
 class ScenarioError(VbiError):
@@ -31,7 +39,23 @@ class ProfileError(VbiError):
 
 
 class SolverError(VbiError):
-    """The time integration cannot proceed (blow-up, non-convergence, bad time step)."""
+    """The time integration cannot proceed (blow-up, non-convergence, bad time step).
+
+    Besides the one-line message, the fields say where, for programs that act on it (None when
+    they do not apply): ``step`` the time step index, ``t`` its sim time [s], ``iteration`` the
+    iteration of an iterative procedure, ``residual`` its last relative change (the
+    convergence measure), ``vehicles`` the vehicles whose state became non-finite.
+    """
+
+    def __init__(self, message: str, *, step: int | None = None, t: float | None = None,
+                 iteration: int | None = None, residual: float | None = None,
+                 vehicles: tuple[str, ...] = ()) -> None:
+        super().__init__(message)
+        self.step = step
+        self.t = t
+        self.iteration = iteration
+        self.residual = residual
+        self.vehicles = vehicles
 
 
 class OutputError(VbiError):
@@ -56,8 +80,10 @@ def field_error(
     cls: type[VbiError], field: str, value: object, allowed: str
 ) -> VbiError:
     """Build the standard one-line message ``field = value: allowed`` (the value cut by
-    :func:`shown`)."""
-    return cls(f"{field} = {shown(value)}: {allowed}")
+    :func:`shown`); the error also carries ``field``, ``value`` (as given) and ``allowed``."""
+    error = cls(f"{field} = {shown(value)}: {allowed}")
+    error.field, error.value, error.allowed = field, value, allowed
+    return error
 
 
 class _ShortRepr(reprlib.Repr):

@@ -600,7 +600,8 @@ class CoupledStepper:
         bad = [s.name for s in states if not np.all(np.isfinite(s.q))]
         raise SolverError(
             f"the state became non-finite at t = {self.t:.6g} s (step {self.step_index}); "
-            f"vehicles affected: {bad or 'none (beam only)'}; reduce dt or check the model")
+            f"vehicles affected: {bad or 'none (beam only)'}; reduce dt or check the model",
+            step=self.step_index, t=self.t, vehicles=tuple(bad))
 
     def _static_equilibrium(self) -> None:
         """Solve the coupled static problem (no speed-dependent terms) at the current time,

@@ -103,14 +103,29 @@ def _tags_of(where: str, discriminator: str) -> str:
     return ", ".join(repr(t) for t in _union_tags(union, discriminator))
 
 
+def _first_error(exc: ValidationError) -> Any:
+    """The error reported: a misspelt field's "unknown" before its "missing"."""
+    errors = exc.errors()
+    return next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
+
+
+def validation_error(exc: ValidationError, source: str) -> ScenarioError:
+    """:func:`format_validation_error` as a :class:`ScenarioError` that also carries the
+    field's dotted path (``field``) and the value given (``value``)."""
+    error = ScenarioError(format_validation_error(exc, source))
+    err = _first_error(exc)
+    error.field = _path(tuple(err["loc"]))
+    error.value = err.get("input")
+    return error
+
+
 def format_validation_error(exc: ValidationError, source: str) -> str:
     """One line for the first error: where, the value, and what is allowed.
 
     A misspelt field shows up both as unknown and as missing; the unknown one is reported
     because it explains the other.
     """
-    errors = exc.errors()
-    err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
+    err = _first_error(exc)
     where = _path(tuple(err["loc"]))
     kind = err["type"]
     value = err.get("input")
@@ -171,7 +186,7 @@ def parse_scenario(text: str, base_dir: Path, source: str = "scenario") -> Loade
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
-        raise ScenarioError(format_validation_error(exc, source)) from None
+        raise validation_error(exc, source) from None
     return LoadedScenario(scenario, text, base_dir, source)
 
 

@@ -14,7 +14,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from vbi_ros.errors import ScenarioError
-from vbi_ros.scenario.load import format_validation_error
+from vbi_ros.scenario.load import validation_error
 
 QosName = Literal["sensor_stream", "clock", "latched", "diagnostics", "sensor_data"]
 PositiveRate = Annotated[float, Field(gt=0, le=100000, allow_inf_nan=False)]
@@ -223,4 +223,4 @@ def load_catalogue(path: str | Path | None = None) -> Catalogue:
     try:
         return Catalogue.model_validate(data)
     except ValidationError as exc:
-        raise ScenarioError(format_validation_error(exc, str(p))) from None
+        raise validation_error(exc, str(p)) from None

@@ -24,7 +24,7 @@ from pydantic import ValidationError
 
 from vbi_ros.core.iso8608 import Iso8608Spec, class_gd
 from vbi_ros.errors import ProfileError, ScenarioError
-from vbi_ros.scenario.load import LoadedScenario, format_validation_error
+from vbi_ros.scenario.load import LoadedScenario, validation_error
 from vbi_ros.scenario.model import Scenario
 from vbi_ros.sweep.spec import (
     PAYLOAD_SUFFIX,
@@ -325,7 +325,7 @@ def validate_run(run: ResolvedRun, sweep: Sweep) -> tuple[LoadedScenario, Iso860
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as exc:
-        raise ScenarioError(format_validation_error(exc, source)) from None
+        raise validation_error(exc, source) from None
     text = json.dumps(run.scenario, sort_keys=True, default=str)
     return LoadedScenario(scenario, text, sweep.base_dir, source), iso
 

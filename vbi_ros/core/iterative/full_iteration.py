@@ -67,7 +67,7 @@ def full_iteration(problem: Problem, tol: float, max_it: int,
         if not math.isfinite(change):
             raise SolverError(f"full-simulation iteration diverged at iteration {it} "
                               f"(relative change {change}); the interaction is too strong for FI, "
-                              "use the coupled solver")
+                              "use the coupled solver", iteration=it, residual=change)
         u, v, prev = ub, vb, now
         if change < tol:
             break
@@ -75,7 +75,7 @@ def full_iteration(problem: Problem, tol: float, max_it: int,
         raise SolverError(
             f"full-simulation iteration did not converge in {max_it} iteration(s): last relative "
             f"{criterion.value.replace('_', ' ')} change {history[-1]:.3g} > tolerance {tol:g}; "
-            "raise max_iterations or loosen the tolerance")
+            "raise max_iterations or loosen the tolerance", iteration=max_it, residual=history[-1])
     # Outputs: forces from the final vehicles on the final beam.
     w, wd = p.under_wheels(ub, vb)
     force = p.forces(q, qd, p.h + w, p.h_rate + wd)

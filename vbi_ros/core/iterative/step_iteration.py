@@ -81,12 +81,14 @@ def step_iteration(problem: Problem, tol: float, max_it: int,
                 break
             if not math.isfinite(change):
                 raise SolverError(f"step-by-step iteration diverged at t = {p.t[k]:.6g} s (step {k}), "
-                                  f"iteration {it} (relative change {change}); use the coupled solver")
+                                  f"iteration {it} (relative change {change}); use the coupled solver",
+                                  step=k, t=float(p.t[k]), iteration=it, residual=change)
         else:
             raise SolverError(
                 f"step-by-step iteration did not converge at t = {p.t[k]:.6g} s (step {k}) in "
                 f"{max_it} iteration(s): last relative {criterion.value.replace('_', ' ')} change "
-                f"{change:.3g} > tolerance {tol:g}; raise max_iterations or loosen the tolerance")
+                f"{change:.3g} > tolerance {tol:g}; raise max_iterations or loosen the tolerance",
+                step=k, t=float(p.t[k]), iteration=max_it, residual=change)
         counts[k - 1] = it
         worst = max(worst, change)
         xv[k], xb[k] = xv_new, xb_new
@@ -126,7 +128,8 @@ def initial_equilibrium(problem: Problem, tol: float, max_it: int, criterion: Co
     else:
         raise SolverError(
             f"step-by-step iteration did not converge for the static equilibrium at t = {p.t[0]:.6g} s "
-            f"in {max_it} iteration(s): last relative change {change:.3g} > tolerance {tol:g}")
+            f"in {max_it} iteration(s): last relative change {change:.3g} > tolerance {tol:g}",
+            step=0, t=float(p.t[0]), iteration=max_it, residual=change)
     w, wd = p.under_wheels_at(0, u, np.zeros(nb))
     z, zd = p.h[0] + w, p.h_rate[0] + wd
     xv0 = np.concatenate([q0, np.zeros(p.nv), p.vehicle_acceleration(q0, z, zd)])
