@@ -95,7 +95,7 @@ _LIVELINESS_INT = {
 }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class QosProfile:
     """One QoS profile; durations in nanoseconds (0 = unspecified)."""
 

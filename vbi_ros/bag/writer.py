@@ -19,7 +19,7 @@ import hashlib
 import os
 import shutil
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 from pathlib import Path
 from typing import Any
@@ -221,6 +221,9 @@ class BagWriter:
         except OSError as exc:
             raise BagError(f"output bag {self.folder}: cannot create: {exc.strerror or exc}") from exc
         self._topics: list[TopicSpec] = []
+        # One object for each distinct QoS set and channel metadata: a long random-traffic
+        # recording has thousands of topics (four per vehicle) sharing a handful of them.
+        self._shared: dict[object, Any] = {}
         self._topic_counts: list[int] = []
         self._files: list[FileInformation] = []
         self._provenance: Provenance | None = None
@@ -303,10 +306,11 @@ class BagWriter:
                 name=spec.type, encoding=SCHEMA_ENCODING, data=text.encode("utf-8")
             )
             state.schemas[spec.type] = schema_id
-        metadata = {
-            "offered_qos_profiles": dump_profiles(spec.offered_qos),
-            "topic_type_hash": spec.effective_hash,
-        }
+        qos_text, type_hash = dump_profiles(spec.offered_qos), spec.effective_hash
+        metadata = self._shared.setdefault(("metadata", qos_text, type_hash), {
+            "offered_qos_profiles": qos_text,
+            "topic_type_hash": type_hash,
+        })  # never changed after this: channels may share it
         state.channels[topic_id] = state.mcap.register_channel(
             topic=spec.name,
             message_encoding=spec.serialization_format,
@@ -353,6 +357,9 @@ class BagWriter:
     def add_topic(self, spec: TopicSpec) -> int:
         """Register a topic; returns its id for :meth:`write`."""
         topic_id = len(self._topics)
+        offered = self._shared.setdefault(("qos", spec.offered_qos), spec.offered_qos)
+        if offered is not spec.offered_qos:
+            spec = replace(spec, offered_qos=offered)
         self._topics.append(spec)
         self._topic_counts.append(0)
         self._sequence.append(0)
