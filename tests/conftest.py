@@ -3,7 +3,9 @@
 BLAS is pinned to one thread: the systems here are small and threads only add noise.
 DDS discovery stays on loopback; ROS tests take their own ROS_DOMAIN_ID via the
 ``ros_domain_id`` fixture, which also marks them ``ros`` (test tiers: ``pytest -m "not ros"``
-runs the in-process tests only; ``-m "not slow"`` leaves out the soak and long corpus runs).
+runs the in-process tests only; ``-m "not slow"`` leaves out every test that takes a second
+or more — physics cross-checks of whole runs, corpus and campaign runs, the soak — so that
+``-m "not ros and not slow"``, the fast tier, runs in under a minute).
 A plain ``pytest`` runs the three tiers in that order: in-process, ``ros``, ``slow``.
 """
 

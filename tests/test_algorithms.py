@@ -95,6 +95,7 @@ def test_live_event_publishes_axle_events(truck: Any, catalogue: Any) -> None:
 
 
 # ------------------------------------------------------------------ reference algorithms
+@pytest.mark.slow
 def test_bwim_single_vehicle_noise_free_meets_targets(truck: Any, catalogue: Any) -> None:
     _, _, replay = truck
     report = run_on_result(MosesBwim(), replay, catalogue, noise=False)
@@ -109,6 +110,7 @@ def test_bwim_single_vehicle_noise_free_meets_targets(truck: Any, catalogue: Any
     assert res["axle_spacing"][1] == pytest.approx(5.0, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_bwim_calibrated_influence_line_matrix_method(truck: Any, catalogue: Any) -> None:
     """Calibrate on one truck, weigh a second crossing of another load: OBrien matrix method."""
     _, config, _ = truck
@@ -126,6 +128,7 @@ def test_bwim_calibrated_influence_line_matrix_method(truck: Any, catalogue: Any
     assert abs(res["gross_weight"] / sum(known) - 1) < 0.02
 
 
+@pytest.mark.slow
 def test_bwim_separated_and_overlapping_vehicles(truck: Any, catalogue: Any) -> None:
     _, config, _ = truck
     v0 = config.vehicles[0]
@@ -146,6 +149,7 @@ def test_bwim_separated_and_overlapping_vehicles(truck: Any, catalogue: Any) -> 
     assert abs(by["near"]["gross_weight"] / sum(v0.model.static_wheel_loads) - 1) < 0.03
 
 
+@pytest.mark.slow
 def test_driveby_low_speed_f1_within_3_percent(car: Any, catalogue: Any) -> None:
     _, config, replay = car
     report = run_on_result(DriveByFrequency(vehicle_frequency_hz=HOP_HZ), replay, catalogue, noise=False)
@@ -172,6 +176,7 @@ def _same(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> None:
                 assert x[k] == y[k], k
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["bwim", "driveby"])
 def test_batch_result_and_bag_give_the_same_results(which: str, truck: Any, car: Any, catalogue: Any,
                                                     tmp_path: Path) -> None:
@@ -188,6 +193,7 @@ def test_batch_result_and_bag_give_the_same_results(which: str, truck: Any, car:
     _same(batch.results, bag.results)
 
 
+@pytest.mark.slow
 def test_live_event_offline_matches_batch_result(truck: Any, catalogue: Any) -> None:
     _, config, replay = truck
     batch = run_on_result(MosesBwim(), replay, catalogue, seed=2, noise=True)
@@ -195,6 +201,7 @@ def test_live_event_offline_matches_batch_result(truck: Any, catalogue: Any) -> 
     _same(batch.results, live.results)
 
 
+@pytest.mark.slow
 def test_bag_without_needed_topics_is_one_clear_error(truck: Any, catalogue: Any, tmp_path: Path) -> None:
     from vbi_ros.algorithms.bagio import StreamBagSink
 
@@ -243,6 +250,7 @@ class _Faulty:
                 "garbage"]  # type: ignore[list-item]
 
 
+@pytest.mark.slow
 def test_harness_reports_failures_and_carries_on(truck: Any, catalogue: Any) -> None:
     _, _, replay = truck
     algo = _Faulty()
@@ -257,6 +265,7 @@ def test_harness_reports_failures_and_carries_on(truck: Any, catalogue: Any) -> 
     assert [r["kind"] for r in report.results] == ["ok"] and report.results[0]["n"] > 100
 
 
+@pytest.mark.slow
 def test_cli_run_algorithm_and_score(truck: Any, tmp_path: Path, capsys: Any) -> None:
     from vbi_ros.cli.main import main
     from vbi_ros.io.result_npz import save_result

@@ -49,6 +49,7 @@ def chunk_indexes(path: Path) -> list[ChunkIndex]:
     return list(summary.chunk_indexes)
 
 
+@pytest.mark.slow
 def test_packed_summary_is_byte_for_byte_the_librarys(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     write_bag(tmp_path / "packed" / "bag").close()
     monkeypatch.setattr(writer_module, "pack_chunk_indexes", lambda _writer, start: start)
@@ -63,6 +64,7 @@ def test_packed_summary_is_byte_for_byte_the_librarys(tmp_path: Path, monkeypatc
         assert sum(1 for _ in reader.messages()) == CHUNKS * TOPICS
 
 
+@pytest.mark.slow
 def test_an_open_bag_keeps_a_small_record_per_chunk(tmp_path: Path) -> None:
     tracemalloc.start()
     try:

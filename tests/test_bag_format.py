@@ -112,6 +112,7 @@ def read_mcap_decoded(path: Path) -> dict[str, list[object]]:
 
 
 # -- writer round trip ----------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("compression", list(Compression))
 def test_writer_round_trip_with_both_readers(tmp_path: Path, compression: Compression) -> None:
     bag = tmp_path / "run"
@@ -246,6 +247,7 @@ def test_qos_round_trip_and_legacy_integers() -> None:
 
 
 # -- splitting -----------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_split_by_size_and_duration(tmp_path: Path) -> None:
     by_size = tmp_path / "size"
     make_bag(by_size, 3000, WriterOptions(chunk_size=16 * 1024, max_file_size=64 * 1024,

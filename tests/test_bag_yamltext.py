@@ -35,6 +35,7 @@ _trees = st.recursive(_scalars, lambda kids: st.one_of(
 _documents = st.one_of(st.lists(_trees, max_size=4), st.dictionaries(_keys, _trees, max_size=4))
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not HAS_LIBYAML, reason="PyYAML without libyaml: only one emitter")
 @settings(max_examples=300, deadline=None)
 @given(_documents)
@@ -69,6 +70,7 @@ def test_profiles_text_is_pyyaml_safe_dump_and_shared() -> None:
     assert dump_profiles(list(profiles)) is text  # one string for every topic of that set
 
 
+@pytest.mark.slow
 def test_a_bag_of_thousands_of_topics_serialises_each_qos_set_once(tmp_path: Path) -> None:
     """A 30-sim-minute random-traffic recording has about 2400 topics. PyYAML's pure-Python
     emitter, run twice for each of them, made the close take longer than the launcher's 10 s

@@ -83,6 +83,7 @@ def _results(report: Any, kind: str) -> list[dict[str, Any]]:
     return [r for r in report.results if r["kind"] == kind]
 
 
+@pytest.mark.slow
 def test_fad_single_truck_finds_every_axle_spacing_and_gvw(truck: Replay, fad_catalogue: Catalogue) -> None:
     """Noise free, smooth road: every axle at both gauges, spacings, speed and GVW."""
     algo = MosesBwim(axle_source="strain")
@@ -105,6 +106,7 @@ def test_fad_single_truck_finds_every_axle_spacing_and_gvw(truck: Replay, fad_ca
         assert est == pytest.approx(true, rel=AXLE_TOLERANCE)
 
 
+@pytest.mark.slow
 def test_fad_with_fad_grade_noise_detection_rate(truck: Replay, fad_catalogue: Catalogue) -> None:
     """With the FAD catalogue's noise (0.11 µε RMS): over 5 seeds at least 90 % of the
     passages found, at most 2 false detections in all, GVW within 5 % where the truck is
@@ -126,6 +128,7 @@ def test_fad_with_fad_grade_noise_detection_rate(truck: Replay, fad_catalogue: C
     assert whole >= 3
 
 
+@pytest.mark.slow
 def test_fad_degrades_gracefully_with_catalogue_noise_and_two_trucks(truck: Replay,
                                                                      fad_catalogue: Catalogue) -> None:
     """The default catalogue's strain noise (1.1 µε RMS) hides the kinks: the run completes,
@@ -156,6 +159,7 @@ def test_fad_degrades_gracefully_with_catalogue_noise_and_two_trucks(truck: Repl
     assert bwim and all(r["status"] in ("ok", "multiple_presence", "incomplete") for r in bwim)
 
 
+@pytest.mark.slow
 def test_fad_detections_do_not_depend_on_chunking(truck: Replay, fad_catalogue: Catalogue) -> None:
     """The same detections whether the strain comes in one piece or in 7-sample chunks."""
     t_all: list[np.ndarray] = []
@@ -206,6 +210,7 @@ def test_fad_parameters_are_checked() -> None:
     assert MosesBwim().requires == ("strain_gauges", "axle_detectors")  # the default is unchanged
 
 
+@pytest.mark.slow
 def test_cli_run_algorithm_axle_source_strain_and_score(truck: Replay, tmp_path: Path,
                                                         capsys: pytest.CaptureFixture[str]) -> None:
     """Selectable with --param, scored by `vbi-ros score` like the detector-based results."""

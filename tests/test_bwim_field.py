@@ -101,6 +101,7 @@ def _accuracy(miss: float, false_rate: float, seed: int, lanes: bool = False) ->
     return acc
 
 
+@pytest.mark.slow
 def test_grouping_separates_single_and_multiple_presence_perfect_detectors() -> None:
     acc = _accuracy(0.0, 0.0, 3)
     assert acc["true_vehicles"] == 80
@@ -108,6 +109,7 @@ def test_grouping_separates_single_and_multiple_presence_perfect_detectors() -> 
     assert acc["unexplained"] == 0
 
 
+@pytest.mark.slow
 def test_grouping_degrades_gracefully_with_misses_and_false_detections() -> None:
     acc = _accuracy(0.05, 0.02, 5)
     # a vehicle with a missed axle cannot be "exactly" right; those with all crossings must be
@@ -118,6 +120,7 @@ def test_grouping_degrades_gracefully_with_misses_and_false_detections() -> None
     assert acc["n_false"] > 0 and acc["unexplained"] >= 1
 
 
+@pytest.mark.slow
 def test_lane_detectors_separate_better_with_misses() -> None:
     shared = _accuracy(0.05, 0.02, 5)
     lanes = _accuracy(0.05, 0.02, 5, lanes=True)
@@ -127,6 +130,7 @@ def test_lane_detectors_separate_better_with_misses() -> None:
     assert lanes["accuracy"] >= 0.9, lanes  # measured 94 %: a single miss is recovered as a one-detector axle
 
 
+@pytest.mark.slow
 def test_damaged_npz_gets_the_healthy_model_only(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from vbi_ros.cli.main import main
     from vbi_ros.core.simulate import simulate
@@ -174,6 +178,7 @@ def _no_axle_detectors(cat: object) -> object:
     return cat.model_copy(update={"bridge": br.model_copy(update={"axle_detectors": ad})})  # type: ignore[attr-defined]
 
 
+@pytest.mark.slow
 def test_driveby_needs_no_bridge_detectors_and_uses_noisy_odometry(car_run: tuple) -> None:
     from vbi_ros.algorithms.driveby import DriveByFrequency
     from vbi_ros.algorithms.runner import run_on_result
@@ -196,6 +201,7 @@ def test_driveby_needs_no_bridge_detectors_and_uses_noisy_odometry(car_run: tupl
     assert rn["record_length_s"] == pytest.approx(25.0 / v, rel=0.01)
 
 
+@pytest.mark.slow
 def test_driveby_estimate_at_band_edge_is_a_failure(car_run: tuple) -> None:
     from vbi_ros.algorithms.driveby import DriveByFrequency
     from vbi_ros.algorithms.runner import run_on_result
@@ -210,6 +216,7 @@ def test_driveby_estimate_at_band_edge_is_a_failure(car_run: tuple) -> None:
     assert res["status"] == "band_edge" and res["f1_hz"] <= 1.3 * f1 + 0.02 * 0.7 * f1
 
 
+@pytest.mark.slow
 def test_requires_limits_what_is_streamed(car_run: tuple) -> None:
     from vbi_ros.algorithms.runner import run_on_result
     from vbi_ros.sensors.catalogue import load_catalogue
@@ -237,6 +244,7 @@ def test_requires_limits_what_is_streamed(car_run: tuple) -> None:
     assert rep.results[0]["groups"] == ["strain_gauges"]
 
 
+@pytest.mark.slow
 def test_run_algorithm_and_score_accept_a_sweep_dataset(tmp_path: Path) -> None:
     from vbi_ros.cli.main import main
 

@@ -155,6 +155,7 @@ def test_importing_the_engine_does_not_import_numba() -> None:
     subprocess.run([sys.executable, "-c", code], check=True, env=env, cwd=REPO_ROOT, timeout=120)
 
 
+@pytest.mark.slow
 @needs_c
 def test_a_simulation_does_not_import_numba() -> None:
     code = ("import sys\n"
@@ -166,6 +167,7 @@ def test_a_simulation_does_not_import_numba() -> None:
     subprocess.run([sys.executable, "-c", code], check=True, env=env, cwd=REPO_ROOT, timeout=300)
 
 
+@pytest.mark.slow
 def test_the_fallback_imports_numba_on_first_use_and_logs_once() -> None:
     _numba_kernel()
     code = ("import logging, sys\n"
@@ -225,6 +227,7 @@ def _spd(n: int, p: int, seed: int) -> np.ndarray:
     return a + np.diag(2 * p + 1 + rng.uniform(0, 1, n))
 
 
+@pytest.mark.slow
 @needs_c
 @pytest.mark.parametrize("p", [0, 1, 2, 3, 4])
 def test_band_solve_is_the_numba_kernels(p: int) -> None:
@@ -283,6 +286,7 @@ def _c_numba_reference(config: SimulationConfig) -> None:
     _c_equals_reference(c_run, simulate(_reference(config)))
 
 
+@pytest.mark.slow
 @needs_c
 def test_e01_c_equals_numba_and_reference() -> None:
     config = _e01()
@@ -290,6 +294,7 @@ def test_e01_c_equals_numba_and_reference() -> None:
     _c_numba_reference(config)
 
 
+@pytest.mark.slow
 @needs_c
 def test_moving_loads_of_several_vehicles_c_equals_numba_and_reference() -> None:
     config = _moving_loads()
@@ -299,6 +304,7 @@ def test_moving_loads_of_several_vehicles_c_equals_numba_and_reference() -> None
     _c_numba_reference(config)
 
 
+@pytest.mark.slow
 @needs_c
 @pytest.mark.parametrize("dense", [True, False], ids=["dense_inverse", "banded_columns"])
 def test_woodbury_with_and_without_the_dense_inverse(dense: bool, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -41,6 +41,7 @@ def quick_folder(tmp_path_factory: pytest.TempPathFactory) -> tuple[Campaign, Pa
     return camp, folder
 
 
+@pytest.mark.slow
 def test_damage_ground_truth(quick_folder: tuple[Campaign, Path]) -> None:
     camp, folder = quick_folder
     base = segment_beam(camp, camp.stiffness.reference_temperature, -1.0)[0]
@@ -61,6 +62,7 @@ def test_damage_ground_truth(quick_folder: tuple[Campaign, Path]) -> None:
         assert t["e_factor"] == pytest.approx(ref, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_pipeline_detects_ten_percent_loss(quick_folder: tuple[Campaign, Path]) -> None:
     camp, folder = quick_folder
     s = score_campaign(camp, folder)
@@ -80,6 +82,7 @@ def test_pipeline_detects_ten_percent_loss(quick_folder: tuple[Campaign, Path]) 
     assert json.loads((folder / "shm" / "scores.json").read_text())["detection"]["detected"]
 
 
+@pytest.mark.slow
 def test_score_and_plot_cli(quick_folder: tuple[Campaign, Path], capsys: pytest.CaptureFixture[str]) -> None:
     camp, folder = quick_folder
     assert main(["score", str(folder)]) == 0
@@ -100,6 +103,7 @@ def _tiny(tmp_path: Path) -> Campaign:
                           output__formats=["npz", "parquet"])
 
 
+@pytest.mark.slow
 def test_resume_gives_identical_segments(tmp_path: Path) -> None:
     camp = _tiny(tmp_path)
     n = camp.n_segments
@@ -146,6 +150,7 @@ def _fingerprint_before_bags(camp: Campaign) -> str:
     return hashlib.sha256(blob + str(FORMAT_VERSION).encode()).hexdigest()
 
 
+@pytest.mark.slow
 def test_a_folder_written_before_bags_resumes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """A parquet campaign folder of the old fingerprint is resumed, not refused or redone."""
     camp = _tiny(tmp_path)
@@ -214,6 +219,7 @@ def test_campaign_errors_are_one_line(patch: str, message: str) -> None:
     assert str(exc.value).startswith("c.yaml: ")
 
 
+@pytest.mark.slow
 def test_dask_scheduler_gives_the_same_segments(tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
     camp = with_overrides(_tiny(tmp_path), days=0.25)  # 3 segments of 20 s

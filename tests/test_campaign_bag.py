@@ -63,6 +63,7 @@ def _stamp(msg: Any) -> int:
     return int(msg.header.stamp.sec) * 10**9 + int(msg.header.stamp.nanosec)
 
 
+@pytest.mark.slow
 def test_bags_read_by_rosbags_equal_the_npz_records(folder: tuple[Campaign, Path]) -> None:
     camp, out = folder
     for i in range(camp.n_segments):
@@ -108,6 +109,7 @@ def test_bags_read_by_rosbags_equal_the_npz_records(folder: tuple[Campaign, Path
         assert "rclpy" not in custom.get("vbi_ros.writer", "")
 
 
+@pytest.mark.slow
 def test_bags_pass_the_mcap_library_and_vbi_ros_info(folder: tuple[Campaign, Path],
                                                      capsys: pytest.CaptureFixture[str]) -> None:
     camp, out = folder
@@ -130,6 +132,7 @@ def test_bags_pass_the_mcap_library_and_vbi_ros_info(folder: tuple[Campaign, Pat
         assert f"after t = 0 at {start[:19]}.000Z" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_read_segment_of_a_bag_and_the_pipeline_reads_bags_alone(folder: tuple[Campaign, Path]) -> None:
     camp, out = folder
     for i in range(camp.n_segments):
@@ -148,6 +151,7 @@ def test_read_segment_of_a_bag_and_the_pipeline_reads_bags_alone(folder: tuple[C
                                                                               "acc_x38", "acc_x51"]
 
 
+@pytest.mark.slow
 def test_resume_rewrites_a_deleted_bag_byte_for_byte(folder: tuple[Campaign, Path], tmp_path: Path) -> None:
     camp, out = folder
     copy = tmp_path / "c"
@@ -172,6 +176,7 @@ def test_resume_rewrites_a_deleted_bag_byte_for_byte(folder: tuple[Campaign, Pat
     assert (again.computed, again.converted, again.skipped) == (0, 0, 6)
 
 
+@pytest.mark.slow
 def test_cli_format_option_and_batched_layout(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     text = QUICK.read_text().replace("bridge: z24_bridge.yaml", f"bridge: {QUICK.parent / 'z24_bridge.yaml'}")
     text = text.replace("length: 600.0", "length: 20.0").replace("dt: 0.0025", "dt: 0.005").replace(
@@ -219,6 +224,7 @@ def test_output_fields_are_validated_and_leave_the_fingerprint(capsys: pytest.Ca
     assert parse_formats("both") == ["parquet", "bag"] and parse_formats("bag, npz") == ["bag", "npz"]
 
 
+@pytest.mark.slow
 def test_run_algorithm_identifies_the_modes_of_a_segment_bag(folder: tuple[Campaign, Path], tmp_path: Path) -> None:
     """vbi-ros run-algorithm on a segment bag: the reference pipeline's identification step
     (vbi_ros.campaign.oma_algorithm:SegmentOma) gives what the pipeline gives on the .npz."""

@@ -150,6 +150,7 @@ def crack_campaign(ratio: float, x: float = 29.3, depth: float = 1.6) -> Campaig
         {"type": "crack", "x": x, "depth": depth, "fraction": ratio, "onset_day": 1.0, "growth": "step"}])
 
 
+@pytest.mark.slow
 def test_crack_frequency_drops_monotonically_and_matches_the_reference_distribution() -> None:
     ratios = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]
     f1 = []

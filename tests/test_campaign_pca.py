@@ -175,6 +175,7 @@ def test_yaml_selects_pca(tmp_path: Path) -> None:
     assert shm._shm_key(with_overrides(base, shm__compensation="pca")) == shm._shm_key(base)
 
 
+@pytest.mark.slow
 def test_plots_with_pca(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     import vbi_ros.campaign.plots as plots
 

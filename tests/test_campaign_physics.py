@@ -93,6 +93,7 @@ def _theory_rms(beam: object, spec: AmbientSpec, dt: float, node: int) -> float:
     return float(np.sqrt(np.trapezoid(s_a, f)))
 
 
+@pytest.mark.slow
 def test_ambient_spectrum_and_rms(tmp_path: Path) -> None:
     camp = _campaign(tmp_path)
     beam, _, _ = segment_beam(camp, T0, 0.0)

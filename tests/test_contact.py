@@ -133,6 +133,7 @@ def test_linear_lift_off_reported_as_the_closed_form() -> None:
     assert rep.total_duration == pytest.approx(np.count_nonzero(lifted) * DT, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_linear_fast_and_reference_paths_agree_with_lift_off() -> None:
     fast = drop_run(ContactModel.LINEAR, duration=0.6, dt=1e-3)
     ref = drop_run(ContactModel.LINEAR, duration=0.6, dt=1e-3, solver=SolverKind.REFERENCE)
@@ -159,6 +160,7 @@ def test_linear_option_is_the_default_and_bit_identical_e01() -> None:
 
 
 # ------------------------------------------------------------------------ unilateral
+@pytest.mark.slow
 def test_unilateral_released_mass_flies_under_gravity_and_lands() -> None:
     r = drop_run(ContactModel.UNILATERAL, duration=0.9)
     v = r.vehicles[0]
@@ -243,6 +245,7 @@ def test_unilateral_quarter_car_matches_an_independent_tyre_removed_integration(
     np.testing.assert_array_equal(v.contact_force[:, 0] == 0.0, f_ref == 0.0)
 
 
+@pytest.mark.slow
 def test_unilateral_on_the_bridge_and_in_batches() -> None:
     """A light, stiff vehicle thrown off a bump on the bridge: the released wheel leaves the
     deck (0 N) and lands again; stepping in batches of 7 gives the same run."""
@@ -314,6 +317,7 @@ def truck_on_class_b(vehicle: dict[str, Any], contact: str) -> SimulationConfig:
     return build_config(parse_scenario(yaml.safe_dump(sc), SCENARIOS))
 
 
+@pytest.mark.slow
 def test_unilateral_tandem_on_a_rough_bridge_keeps_the_contact_rule() -> None:
     """Several wheels, on and off the deck, lifting and landing: force >= 0, exactly 0 while
     released, and a released wheel above the road + deck surface; the linear run pulls."""

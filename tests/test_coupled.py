@@ -39,6 +39,7 @@ def sprung_mass(mass: float = 5750.0, k: float = 1.595e6, c: float = 0.0):
 PUBLISHED = {"sprung_vehicle": 0.41853, "ramp": 0.4672, "damping": 0.4626}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["sprung_vehicle", "ramp", "damping", "acceleration"])
 def test_verification_case_matches_analytical_modal_solution(case: str) -> None:
     config = build_config(load_scenario(SCENARIOS / "verification" / f"{case}.yaml"))
@@ -102,6 +103,7 @@ def test_sprung_mass_on_sine_road_reaches_harmonic_steady_state() -> None:
     assert (tail.max() - tail.min()) / 2 == pytest.approx(expected, rel=2e-3)
 
 
+@pytest.mark.slow
 def test_fast_and_reference_paths_agree_on_e01() -> None:
     loaded = load_scenario(SCENARIOS / "e01_example.yaml")
     config = build_config(loaded)
@@ -119,6 +121,7 @@ def test_fast_and_reference_paths_agree_on_e01() -> None:
     assert fast.vehicles[0].speed[-1] == pytest.approx(31.2744, abs=1e-3)
 
 
+@pytest.mark.slow
 def test_fast_and_reference_agree_with_vehicles_entering_and_leaving() -> None:
     supports = (Support(0.0), Support(20.0, 5e8, 0.0), Support(40.0))
     beam = build_beam(BeamSpec(40.0, 32, E, I, M, supports, 0.02))

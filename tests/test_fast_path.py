@@ -74,6 +74,7 @@ def test_banded_solve_matches_scipy(p: int) -> None:
     np.testing.assert_allclose(x, scipy.linalg.solve(a, b.T, assume_a="pos").T, rtol=1e-12, atol=1e-14)
 
 
+@pytest.mark.slow
 def test_e01_fast_equals_reference() -> None:
     fast, ref = _both(_e01())
     _assert_same(fast, ref)
@@ -92,6 +93,7 @@ def _three_span_truck(duration: float) -> SimulationConfig:
     return SimulationConfig(beam, SampledProfile(x, h), (entry,), StepperOptions(1e-3), duration=duration)
 
 
+@pytest.mark.slow
 def test_three_span_truck_fast_equals_reference() -> None:
     fast, ref = _both(_three_span_truck(duration=1.3))  # over the first support into span 2
     _assert_same(fast, ref)
@@ -120,6 +122,7 @@ def _random_event(seed: int, options: StepperOptions) -> SimulationConfig:
     return SimulationConfig(beam, SineProfile(6.0, 0.002), tuple(entries), options, duration=1.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("options", [
     StepperOptions(2e-3),
     StepperOptions(2e-3, interaction=False),
@@ -156,6 +159,7 @@ def _stepper_run(kind: SolverKind) -> list[StepBatch]:
     return batches
 
 
+@pytest.mark.slow
 def test_add_and_remove_between_batches_fast_equals_reference() -> None:
     fast, ref = _stepper_run(SolverKind.FAST), _stepper_run(SolverKind.REFERENCE)
     assert len(fast) == len(ref)
@@ -192,6 +196,7 @@ class _BrokenProfile:
     max_spatial_frequency = 0.0
 
 
+@pytest.mark.slow
 def test_non_finite_state_raises_at_the_same_step() -> None:
     base = _e01()
     failed = []

@@ -508,6 +508,7 @@ def _check_recovered(bag: Path, lay: Layout, case: Case, result: Result) -> None
     assert cli("info", "--verify", str(bag)).rc == 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_hostile_bag(case: Case, layout: Layout, corpus_dir: tuple[Path, Path],
                      monkeypatch: pytest.MonkeyPatch) -> None:
@@ -732,6 +733,7 @@ def test_audit_hook_sees_a_file_outside(corpus_dir: tuple[Path, Path]) -> None:
     assert _outside_opened(result, bag)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(16))
 def test_random_byte_damage(seed: int, layout: Layout, tmp_path: Path) -> None:
     """Random flips (one byte, or a few anywhere): never a traceback, never 'complete' for a

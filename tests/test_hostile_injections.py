@@ -102,6 +102,7 @@ json_values = st.recursive(
     max_leaves=30)
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.dictionaries(st.sampled_from(["vehicle", "start_time", "run", "x"]), json_values, max_size=4),
        st.floats(min_value=0, max_value=1e6))

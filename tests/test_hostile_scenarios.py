@@ -144,6 +144,7 @@ def test_corpus_is_complete() -> None:
 ALL = FILES + sorted(GENERATED)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ALL)
 def test_library_refuses_with_one_line(name: str, tmp_path: Path) -> None:
     path = corpus_file(name, tmp_path)
@@ -158,6 +159,7 @@ def test_library_refuses_with_one_line(name: str, tmp_path: Path) -> None:
         assert elapsed < SLOW_LIMIT_S.get(name, WALL_LIMIT_S), f"{name}: {elapsed:.2f} s"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["simulate", "launch"])
 @pytest.mark.parametrize("name", ALL)
 def test_cli_status_2_one_line_nothing_written(name: str, command: str, tmp_path: Path,
@@ -193,6 +195,7 @@ def test_cli_status_2_one_line_nothing_written(name: str, command: str, tmp_path
         assert elapsed < SLOW_LIMIT_S.get(name, WALL_LIMIT_S), f"{name}: {elapsed:.2f} s"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SUBPROCESS_FILES)
 def test_console_script(name: str, tmp_path: Path) -> None:
     path = corpus_file(name, tmp_path)
@@ -385,6 +388,7 @@ def test_random_bytes_are_vbierror(tmp_path: Path, data: bytes) -> None:
     assert "\n" not in str(info.value)
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(index=st.integers(0, len(MUTABLE_PATHS) - 1), action=st.sampled_from(["set", "delete", "extra"]),
        value=VALUES)

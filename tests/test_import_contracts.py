@@ -45,6 +45,7 @@ def test_core_loads_no_ros_bag_or_viewer_library() -> None:
     assert found == set()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("package", ["vbi_ros.scenario", "vbi_ros.sensors", "vbi_ros.live", "vbi_ros.traffic",
                                      "vbi_ros.sweep", "vbi_ros.bag", "vbi_ros.scoring", "vbi_ros.io",
                                      "vbi_ros.algorithms", "vbi_ros.campaign"])
@@ -54,6 +55,7 @@ def test_package_loads_no_rclpy(package: str) -> None:
     assert not {m for m in modules if m.startswith("vbi_ros.nodes")}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("node", ["bridge_solver", "traffic", "algorithm_runner", "rerun_bridge"])
 def test_node_modules_do_not_import_the_single_process_runner(node: str) -> None:
     code = (f"import sys, json; import vbi_ros.nodes.{node}\n"
@@ -63,6 +65,7 @@ def test_node_modules_do_not_import_the_single_process_runner(node: str) -> None
     assert "vbi_ros.launch.single_process" not in launch_modules and "vbi_ros.launch.supervisor" not in launch_modules
 
 
+@pytest.mark.slow
 def test_plot_data_reduction_loads_no_matplotlib() -> None:
     # vbi_ros.plots.reduce is the figures' arithmetic: usable and testable without matplotlib
     code = "import sys, json; import vbi_ros.plots.reduce\nprint(json.dumps(sorted(sys.modules)))"

@@ -187,6 +187,7 @@ def test_result_has_every_field_of_simulate() -> None:
     assert isinstance(report, IterationReport)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("procedure", list(IterativeProcedure), ids=lambda p: p.name)
 def test_banded_path_for_large_beams_agrees(monkeypatch: pytest.MonkeyPatch,
                                             procedure: IterativeProcedure) -> None:

@@ -214,6 +214,7 @@ def test_graph_with_recorder_rerun_and_overrides(tmp_path: Path,
         "mode": "spawn", **epoch}
 
 
+@pytest.mark.slow
 def test_random_traffic_waits_for_the_vehicles_sent_before_t0() -> None:
     """Random traffic: the solver waits for the vehicles the traffic node sends at t = 0 (those
     starting within its lookahead), not for the scenario's vehicle count."""

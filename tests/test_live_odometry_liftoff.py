@@ -58,6 +58,7 @@ def run_live(config: SimulationConfig, duration: float, batch: int, **kwargs: An
     return batches, event
 
 
+@pytest.mark.slow
 def test_live_odometry_is_the_offline_stream_bit_for_bit() -> None:
     config = build_config(load_scenario(E01))
     duration = float(simulate(config).t[-1])
@@ -101,6 +102,7 @@ def _offline_report(config: SimulationConfig) -> tuple[float, LiftoffReport]:
     return float(r.t[-1]), r.liftoff()[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("contact", ["unilateral", "linear"])
 def test_live_lift_off_events_give_the_offline_intervals(contact: str) -> None:
     config = build_config(load_scenario(LIFTOFF))

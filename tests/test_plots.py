@@ -176,6 +176,7 @@ def test_loader_reads_vehicles_and_freezes_arrays(result: SimulationResult) -> N
         result.beam_disp[0, 0] = 1.0
 
 
+@pytest.mark.slow
 def test_cli_writes_every_figure_at_the_dpi(
     result_path: Path, result: SimulationResult, tmp_path: Path,
     capsys: pytest.CaptureFixture[str],
@@ -196,6 +197,7 @@ def test_cli_writes_every_figure_at_the_dpi(
         assert image[..., :3].std() > 0.05, f"{name} looks blank"
 
 
+@pytest.mark.slow
 def test_default_output_dir_and_selection(
     result_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

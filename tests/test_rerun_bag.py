@@ -144,6 +144,7 @@ def converted(e01_bag: Path) -> Path:
 
 # ---------------------------------------------------------------------------- bag source
 
+@pytest.mark.slow
 def test_bag_entity_paths(converted: Path) -> None:
     paths = entity_paths(converted)
     expected = {
@@ -162,6 +163,7 @@ def test_bag_entity_paths(converted: Path) -> None:
     assert not [p for p in converted.parent.iterdir() if p.name.endswith(".part")]
 
 
+@pytest.mark.slow
 def test_bag_sim_time_span(converted: Path, e01_bag: Path) -> None:
     from rerun.chunk import RrdReader
 
@@ -176,6 +178,7 @@ def test_bag_sim_time_span(converted: Path, e01_bag: Path) -> None:
     assert t.min() == t_strain[0] == 0 and 0.9e9 <= t.max() <= 1.0e9
 
 
+@pytest.mark.slow
 def test_bag_strain_equals_rosbags(converted: Path, e01_bag: Path) -> None:
     names, t_ns, values = rosbags_trajectory(e01_bag, "/bridge/strain")
     assert names == ["sg_l4", "sg_l2", "sg_3l4"] and t_ns.size > 400
@@ -185,6 +188,7 @@ def test_bag_strain_equals_rosbags(converted: Path, e01_bag: Path) -> None:
         assert np.array_equal(np.array([v[0] for v in got]), values[:, j]), sid  # float64, exact
 
 
+@pytest.mark.slow
 def test_bag_deflected_shape_equals_nodal_displacement(converted: Path, e01_bag: Path) -> None:
     names, t_ns, disp = rosbags_trajectory(e01_bag, "/ground_truth/bridge/deflection")
     assert names == [f"node{j}" for j in range(41)]

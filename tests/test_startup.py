@@ -88,6 +88,7 @@ def test_table_pchip_is_scipys_pchip() -> None:
         assert (props.mass_per_length, props.second_moment_of_area) == pytest.approx((rho, inertia), rel=1e-15)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("module", ["vbi_ros.nodes.bridge_solver", "vbi_ros.nodes.traffic"])
 def test_live_nodes_load_no_scipy_or_mcap(module: str) -> None:
     code = (f"import sys, json; import {module}\n"

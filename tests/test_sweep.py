@@ -170,6 +170,7 @@ def test_resume_recomputes_only_the_missing_run(tmp_path: Path) -> None:
     assert run_sweep(changed, out, workers=1, overwrite=True).computed == 4
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_local_dataset(tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
     sweep = small()

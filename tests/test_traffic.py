@@ -307,6 +307,7 @@ def test_payload_factor_scales_axle_loads(catalogue: dict[str, dict[str, Any]]) 
         "bodies[0].mass": 10627.5, "bodies[0].pitch_inertia": 42500.0}
 
 
+@pytest.mark.slow
 def test_headways_are_shifted_exponential(catalogue: dict[str, dict[str, Any]]) -> None:
     """900 veh/h, min headway 1 s over 6 h (~5400 headways): h − 1 s ~ Exp(mean 3 s).
 
@@ -340,6 +341,7 @@ def test_minimum_headway_respected(catalogue: dict[str, dict[str, Any]]) -> None
         assert np.diff(times).min() >= 1.2 - 1e-9
 
 
+@pytest.mark.slow
 def test_class_mix_frequencies(catalogue: dict[str, dict[str, Any]]) -> None:
     """~4000 vehicles: each class share within 4 binomial standard errors of its probability."""
     mix = {"car": 0.55, "rigid_truck_2axle": 0.15, "rigid_truck_3axle": 0.1,
