@@ -1,8 +1,9 @@
 """algorithm_runner node: runs a monitoring algorithm live on the bridge_solver's topics.
 
-Subscribes to the catalogue's bridge sensor topics, the axle detections and the vehicle list,
-and to each vehicle's IMU, axle-acceleration and odometry topics (those among the algorithm's
-``requires`` and ``uses``): the scenario's vehicles' from the start, every other vehicle's as
+Subscribes to the catalogue's bridge sensor topics and the axle detections, and to each
+vehicle's IMU, axle-acceleration and odometry topics — those among the algorithm's ``requires``
+and ``uses`` (all when it declares neither) — and always to the ground truth (vehicle list,
+axle truth). Vehicle topics: the scenario's vehicles' from the start, every other vehicle's as
 soon as its topics are in the ROS graph (bridge_solver creates them when the vehicle is queued
 and holds its first samples until a waited-for node that follows vehicles has subscribed, so
 nothing is lost; :mod:`vbi_ros.live.gate`) or it is announced on the vehicle list.
@@ -36,7 +37,7 @@ from std_msgs.msg import String
 
 from vbi_ros.algorithms.base import Requirement
 from vbi_ros.algorithms.decode import MessageDecoder, SampleBatcher, TopicKind, TopicRoute, VehicleItem
-from vbi_ros.algorithms.runner import Harness, context_for, healthy_model, load_algorithm
+from vbi_ros.algorithms.runner import Harness, context_for, healthy_model, load_algorithm, requirement_of_group
 from vbi_ros.errors import VbiError
 from vbi_ros.io.atomic import write_json_atomic
 from vbi_ros.nodes.qos import profile
@@ -122,7 +123,8 @@ class AlgorithmRunner(Node):
                TopicKind.AXLE_TRUTH: cat.ground_truth.axle_detections.qos,
                TopicKind.VEHICLE_LIST: cat.ground_truth.vehicles_list.qos}
         for name, route in static:
-            self._subscribe(name, types[route.kind], route, qos.get(route.kind, "sensor_stream"))
+            if self._streamed(route):
+                self._subscribe(name, types[route.kind], route, qos.get(route.kind, "sensor_stream"))
         loaded = load_scenario(scenario)
         length = loaded.scenario.bridge.length
         for i, vehicle in enumerate(loaded.scenario.vehicles):  # they may join at t = 0
@@ -133,6 +135,17 @@ class AlgorithmRunner(Node):
 
     def _log(self) -> Any:
         return self.get_logger()  # type: ignore[no-untyped-call]
+
+    def _streamed(self, route: TopicRoute) -> bool:
+        """Whether a bridge topic is subscribed: a sensor group or the axle detectors only if
+        the algorithm's ``requires``/``uses`` name it (all when it declares neither); the
+        ground truth (vehicle list, axle truth) always — the results file needs it."""
+        wanted = self.harness.streamed
+        if wanted is None or route.kind in (TopicKind.AXLE_TRUTH, TopicKind.VEHICLE_LIST):
+            return True
+        if route.kind == TopicKind.AXLE_EVENTS:
+            return Requirement.AXLE_DETECTORS.value in wanted
+        return requirement_of_group(route.group) in wanted
 
     def _subscribe(self, topic: str, type_name: str, route: TopicRoute, qos: str) -> None:
         if topic in self._subs:
