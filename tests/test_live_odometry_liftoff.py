@@ -181,3 +181,37 @@ def test_lift_off_log_lines() -> None:
     assert head == "lift-off: 1 interval(s) on 1 wheel(s) of 1 of 1 vehicle(s); first quarter_car wheel 1 at t 0.500 s"
     assert details and details[0].startswith("lift-off quarter_car wheel 1: first at t 0.500 s, 1 interval(s), "
                                              "total 25.6 ms")
+
+
+def test_offline_bag_holds_the_lift_off_events_the_live_node_publishes(tmp_path: Any) -> None:
+    """stream_event into the offline bag writer: /ground_truth/wheel_liftoff carries the live
+    event's lift-off events (same JSON) at their sim times, the end summary included."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    from vbi_ros.algorithms.bagio import StreamBagSink
+    from vbi_ros.simtime import DEFAULT_EPOCH_NS, to_ns
+
+    config = build_config(load_scenario(LIFTOFF))
+    duration, _ = _offline_report(config)
+    batches, event = run_live(config, duration, 50, noise=False)
+    want = [e for b in batches for e in b.liftoff_events] + event.end_summaries()
+    assert [e.kind for e in want] == [LiftoffKind.LIFT, LiftoffKind.LAND, LiftoffKind.SUMMARY]
+    cat = load_catalogue()
+    sink = StreamBagSink(tmp_path / "bag", cat)
+    stream_event(LiveEvent(config, cat, noise=False), [sink], duration)
+    sink.close()
+    got: list[tuple[int, str]] = []
+    with AnyReader([tmp_path / "bag"], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        conns = [c for c in reader.connections if c.topic == cat.ground_truth.wheel_liftoff.topic]
+        assert conns and conns[0].msgtype == "std_msgs/msg/String"
+        for conn, log_time, raw in reader.messages(connections=conns):
+            got.append((log_time, reader.deserialize(raw, conn.msgtype).data))
+    # The lift and the landing exactly; the summary is dated at the engine's last time here
+    # (n·dt summed) and at the stream's end (duration) in the node: the same to round-off.
+    assert got[:2] == [(DEFAULT_EPOCH_NS + to_ns(e.t), e.to_json()) for e in want[:2]]
+    (log_time, text), summary = got[2], json.loads(want[2].to_json())
+    doc = json.loads(text)
+    assert doc.pop("t") == pytest.approx(summary.pop("t"), abs=1e-9) and doc == summary
+    assert abs(log_time - (DEFAULT_EPOCH_NS + to_ns(duration))) <= 1
+    assert len(got) == 3

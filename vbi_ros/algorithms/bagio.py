@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,6 +36,9 @@ from vbi_ros.bag.writer import BagWriter, Provenance, TopicSpec, WriterOptions
 from vbi_ros.sensors.axle_detectors import AxleDetection, AxleEvent
 from vbi_ros.sensors.catalogue import Catalogue
 from vbi_ros.simtime import DEFAULT_EPOCH_NS, format_epoch, to_ns, to_ns_array
+
+if TYPE_CHECKING:
+    from vbi_ros.live.liftoff import LiftoffEvent
 
 FloatArray = NDArray[np.float64]
 IMU_TYPE = "sensor_msgs/msg/Imu"
@@ -146,6 +149,10 @@ class StreamBagSink:
 
     def axle_truth(self, event: AxleEvent) -> None:
         self._write_string(self.catalogue.ground_truth.axle_detections.topic, event.t, event.to_json())
+
+    def liftoff(self, event: LiftoffEvent) -> None:
+        """A wheel lift-off event, as the live node publishes it (same JSON, same time)."""
+        self._write_string(self.catalogue.ground_truth.wheel_liftoff.topic, event.t, event.to_json())
 
     def vehicle(self, record: Mapping[str, Any]) -> None:
         t = float(record.get("join_time", 0.0) or 0.0)

@@ -24,7 +24,7 @@ import traceback
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,6 +49,9 @@ from vbi_ros.sensors.catalogue import Catalogue, load_catalogue
 from vbi_ros.sensors.odometry import CHANNELS as ODOMETRY_CHANNELS
 from vbi_ros.sensors.odometry import OdometryStream
 from vbi_ros.sensors.stream import Samples, SensorStream
+
+if TYPE_CHECKING:
+    from vbi_ros.live.liftoff import LiftoffEvent
 
 FloatArray = NDArray[np.float64]
 
@@ -332,6 +335,21 @@ class StreamSink(Protocol):
     def vehicle(self, record: Mapping[str, Any]) -> None: ...
 
 
+class LiftoffSink(Protocol):
+    """A :class:`StreamSink` that also takes the wheel lift-off events of a live event stepped
+    offline (the live node's ``/ground_truth/wheel_liftoff``): optional, sinks without a
+    ``liftoff`` method are not given them."""
+
+    def liftoff(self, event: LiftoffEvent) -> None: ...
+
+
+def _deliver_liftoff(sinks: Sequence[StreamSink], events: Iterable[LiftoffEvent]) -> None:
+    takers = [s for s in sinks if callable(getattr(s, "liftoff", None))]
+    for ev in events:
+        for s in takers:
+            cast(LiftoffSink, s).liftoff(ev)
+
+
 class TruthCollector:
     """A :class:`StreamSink` keeping the ground truth: vehicle records and the truth of every
     axle-detector event (the offline ``/ground_truth/axle_detections``)."""
@@ -501,7 +519,9 @@ def run_on_result(algorithm: MonitoringAlgorithm, replay: Replay | str | Path,
 def stream_event(event: Any, sinks: Sequence[StreamSink], duration: float, steps_per_batch: int = 10,
                  progress: Callable[[float], None] | None = None) -> None:
     """Run a :class:`~vbi_ros.live.event.LiveEvent` (started here) for ``duration`` s of sim
-    time and feed its samples, axle events and vehicle records to ``sinks``."""
+    time and feed its samples, axle events and vehicle records to ``sinks``, and its wheel
+    lift-off events (with the end-of-run summaries) to those that take them
+    (:class:`LiftoffSink`)."""
     names: dict[int, str] = {}
     odometry = OdometryStream.of(event.sensors.catalogue, event.sensors.noise, event.sensors.seed)
 
@@ -512,6 +532,7 @@ def stream_event(event: Any, sinks: Sequence[StreamSink], duration: float, steps
                 s.vehicle(rec.as_dict())
         _deliver(sinks, lb.bridge, {names[vid]: g for vid, g in lb.vehicles.items() if vid in names},
                  lb.axle_events, odometry)
+        _deliver_liftoff(sinks, lb.liftoff_events)
 
     feed(event.start())
     n_total = int(round(duration / event.dt))
@@ -521,6 +542,7 @@ def stream_event(event: Any, sinks: Sequence[StreamSink], duration: float, steps
         if progress is not None and event.t - last_report >= 10.0:
             last_report = event.t
             progress(event.t)
+    _deliver_liftoff(sinks, event.end_summaries())  # the vehicles still in the event, as live
 
 
 def run_on_event(algorithm: MonitoringAlgorithm, event: Any, duration: float, *,
