@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vbi_ros.bag.errors import MessageEncodingError
-from vbi_ros.simtime import to_ns_array
+from vbi_ros.simtime import split_ns, to_ns, to_ns_array
 
 if TYPE_CHECKING:
     from vbi_ros.sensors.catalogue import NoisyTopic, OdometryTopic, VehicleImu
@@ -367,7 +367,7 @@ class MarkerEncoder:
         template, slots = self._layout(len(x), tuple((name, len(wx)) for name, wx, _ in vehicles))
         out = bytearray(template)
         body = memoryview(out)[4:]  # offsets count from the byte after the encapsulation
-        sec, nsec = divmod(int(round(t * 1e9)) + int(epoch_ns), _NS)
+        sec, nsec = split_ns(to_ns(t) + int(epoch_ns))
         for off in slots["stamp"]:
             struct.pack_into("<iI", body, off, sec, nsec)
         beam = np.column_stack([x, np.zeros(len(x)), scale * np.asarray(w, dtype=np.float64)])

@@ -10,6 +10,8 @@ import threading
 import time
 from collections.abc import Callable
 
+from vbi_ros.simtime import to_ns
+
 
 class PlaybackClock:
     """Thread-safe playback time base."""
@@ -33,7 +35,7 @@ class PlaybackClock:
     def _bag_at(self, wall: float) -> int:
         if self._paused:
             return self._anchor_bag
-        return self._anchor_bag + int(round((wall - self._anchor_wall) * self.rate * 1e9))
+        return self._anchor_bag + to_ns((wall - self._anchor_wall) * self.rate)
 
     def bag_now(self) -> int:
         """Current bag time (ns); never before the anchor."""

@@ -22,6 +22,7 @@ from typing import Any
 import yaml
 
 from vbi_ros.bag.yamltext import dump_block
+from vbi_ros.simtime import NS_PER_S, split_ns
 
 INFINITE_NS = 9_223_372_036_854_775_807
 """``RMW_DURATION_INFINITE`` in nanoseconds (``{sec: 9223372036, nsec: 854775807}``)."""
@@ -123,7 +124,8 @@ class QosProfile:
 def _duration_to_yaml(ns: int) -> dict[str, int]:
     if ns >= INFINITE_NS:
         return {"sec": 9_223_372_036, "nsec": 854_775_807}
-    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+    sec, nsec = split_ns(ns)
+    return {"sec": sec, "nsec": nsec}
 
 
 def _duration_from_yaml(node: Any) -> int:
@@ -133,7 +135,7 @@ def _duration_from_yaml(node: Any) -> int:
     nsec = int(node.get("nsec", 0))
     if (sec, nsec) in _FOXY_INFINITE:
         return INFINITE_NS
-    total = sec * 1_000_000_000 + nsec
+    total = sec * NS_PER_S + nsec
     return min(total, INFINITE_NS)
 
 

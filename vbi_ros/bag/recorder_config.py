@@ -21,7 +21,7 @@ from vbi_ros.bag.errors import BagError
 from vbi_ros.bag.timesource import TimeSource
 from vbi_ros.bag.topics import TopicFilter
 from vbi_ros.bag.writer import Compression, WriterOptions
-from vbi_ros.simtime import parse_epoch
+from vbi_ros.simtime import parse_epoch, to_ns
 
 MAX_POLL_PERIOD_S = 0.1
 """Longest ``poll_period`` [s]: what arrives between two polls waits in a subscription's
@@ -105,7 +105,7 @@ def build_config(p: RecorderParameters) -> RecorderConfig:
         compression=p.compression,
         chunk_size=p.chunk_size,
         max_file_size=p.max_bag_size,
-        max_file_duration_ns=int(round(p.max_bag_duration_s * 1e9)),
+        max_file_duration_ns=to_ns(p.max_bag_duration_s),
         min_free_bytes=p.min_free_space,
         fsync=p.fsync,
     )

@@ -12,6 +12,8 @@ import bisect
 import struct
 from enum import Enum
 
+from vbi_ros.simtime import NS_PER_S, split_ns
+
 CLOCK_TOPIC = "/clock"
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 
@@ -40,12 +42,12 @@ def decode_clock(data: bytes) -> int:
         raise ValueError(f"Clock message of {len(data)} bytes (need 12)")
     little = data[1] & 1 == 1
     sec, nanosec = (_LE if little else _BE).unpack_from(data, 4)
-    return int(sec) * 1_000_000_000 + int(nanosec)
+    return int(sec) * NS_PER_S + int(nanosec)
 
 
 def encode_clock(ns: int) -> bytes:
     """Serialise a time (ns) as a little-endian CDR ``rosgraph_msgs/Clock``."""
-    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    sec, nanosec = split_ns(ns)
     return b"\x00\x01\x00\x00" + _LE.pack(sec, nanosec)
 
 

@@ -57,6 +57,7 @@ from vbi_ros.campaign.spec import Campaign
 from vbi_ros.core.vehicle import GRAVITY
 from vbi_ros.errors import OutputError, ScenarioError
 from vbi_ros.sensors.catalogue import Catalogue, SensorPosition
+from vbi_ros.simtime import NS_PER_S, to_ns_array
 
 FloatArray = NDArray[np.float64]
 
@@ -200,7 +201,7 @@ def write_segment_bag(camp: Campaign, data: SegmentData, folder: Path) -> None:
         n = data.acc.shape[1]
         t = np.arange(n) / data.fs
         # period k closes at k·P and holds the samples in ((k−1)·P, k·P] (integer ns, exact)
-        block = -(-np.rint(t * 1e9).astype(np.int64) // to_ns(period))
+        block = -(-to_ns_array(t) // to_ns(period))
         n_periods = int(block[-1]) + 1 if n else 0
         edges = np.searchsorted(block, np.arange(n_periods + 1), side="left")
         groups = [("accelerometers", (data.acc + GRAVITY).T), ("strain_gauges", data.strain.T)]
@@ -307,7 +308,7 @@ def _imu_z(raws: list[bytes], frame_id: str) -> tuple[NDArray[np.int64], FloatAr
     sec = rows[:, 4:8].copy().view("<i4")[:, 0].astype(np.int64)
     nsec = rows[:, 8:12].copy().view("<u4")[:, 0].astype(np.int64)
     z = rows[:, 4 + p + 8 * 27:4 + p + 8 * 28].copy().view("<f8")[:, 0]
-    return sec * 1_000_000_000 + nsec, z
+    return sec * NS_PER_S + nsec, z
 
 
 def sensor_topics(cat: Catalogue) -> dict[str, dict[str, Any]]:

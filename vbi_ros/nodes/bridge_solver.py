@@ -113,7 +113,7 @@ from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.scenario import build_config, load_scenario
 from vbi_ros.scenario.build import vehicle_entry
 from vbi_ros.sensors.catalogue import Catalogue, Topic, load_catalogue
-from vbi_ros.simtime import format_epoch, parse_epoch, to_ns
+from vbi_ros.simtime import format_epoch, from_ns, parse_epoch, to_ns
 
 NODE_NAME = "bridge_solver"
 ACK_WINDOW = 400
@@ -332,7 +332,7 @@ class BridgeSolver(Node):
     # ------------------------------------------------------------------ callbacks
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         for p in params:
-            reason = refusal(p.name, p.value, self._started, self._released_ns * 1e-9)
+            reason = refusal(p.name, p.value, self._started, from_ns(self._released_ns))
             if reason is not None:
                 return SetParametersResult(successful=False, reason=reason)
         for p in params:
@@ -662,7 +662,7 @@ class BridgeSolver(Node):
         if first and self._run_started_wall is not None:
             wall = self._stopped_wall - self._run_started_wall
             self.get_logger().info(  # type: ignore[no-untyped-call]
-                diagnostics.run_summary(self._released_ns * 1e-9, wall, self.stalls.stalled_s, self._sent))
+                diagnostics.run_summary(from_ns(self._released_ns), wall, self.stalls.stalled_s, self._sent))
 
     # ------------------------------------------------------------------ diagnostics
     def _status(self, now: float) -> diagnostics.StreamStatus:
@@ -672,7 +672,7 @@ class BridgeSolver(Node):
         holds = self.stalls.holds
         event = self.event
         return diagnostics.StreamStatus(
-            sim_time=self._released_ns * 1e-9, engine_time=event.t, rtf_target=self.rtf,
+            sim_time=from_ns(self._released_ns), engine_time=event.t, rtf_target=self.rtf,
             rtf_achieved=self._rate.read(now, self._released_ns), wall_time_running=running,
             stalled_s=self.stalls.stalled(now), held_for_subscribers=holds[Hold.SUBSCRIBERS],
             held_for_acks=holds[Hold.ACKS], held_for_joins=holds[Hold.JOIN], steps=event.stepper.step_index,
@@ -716,7 +716,7 @@ class BridgeSolver(Node):
         was cut short of its duration."""
         if self.duration <= 0 or self._finished:
             return 0
-        t = self._released_ns * 1e-9
+        t = from_ns(self._released_ns)
         self.get_logger().error(  # type: ignore[no-untyped-call]
             f"stopped by {signal_name} at sim time {t:.3f} s of {self.duration:g} s: the run is incomplete")
         try:

@@ -32,18 +32,16 @@ from std_msgs.msg import ColorRGBA, Header, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
+from vbi_ros.simtime import split_ns, to_ns
+
 FloatArray = NDArray[np.float64]
-
-
-def to_ns(t: float) -> int:
-    """Seconds -> integer nanoseconds (rounded)."""
-    return int(round(t * 1e9))
 
 
 def stamp(t: float, epoch_ns: int = 0) -> Time:
     """``builtin_interfaces/Time`` of sim time ``t`` [s] after the clock epoch [ns]."""
     ns = to_ns(t) + int(epoch_ns)
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    sec, nanosec = split_ns(ns)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def imu(frame_id: str, t: float, accel_z: float, accel_var: float,
@@ -67,10 +65,10 @@ def channels(frame_id: str, names: Sequence[str], t: FloatArray, values: FloatAr
                           joint_names=list(names))
     points = []
     for tk, row in zip(t, values):
-        dt = to_ns(float(tk)) - t0
+        sec, nanosec = split_ns(to_ns(float(tk)) - t0)
         points.append(JointTrajectoryPoint(
             positions=row.tolist(),
-            time_from_start=DurationMsg(sec=dt // 1_000_000_000, nanosec=dt % 1_000_000_000)))
+            time_from_start=DurationMsg(sec=sec, nanosec=nanosec)))
     msg.points = points
     return msg
 

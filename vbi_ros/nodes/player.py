@@ -63,6 +63,7 @@ from vbi_ros.nodes.ros_support import (
     wall_timer,
 )
 from vbi_ros.nodes.standalone import run_standalone
+from vbi_ros.simtime import to_ns
 
 NODE_NAME = "player"
 AUTO_DELAY_S = 0.5
@@ -229,7 +230,7 @@ class Player:
                                    discover_s=AUTO_DISCOVER_S if delay > 0 else 0.0)
         self.start_ns = reader.start_ns
         self.end_ns = reader.end_ns
-        self.base_ns = self.start_ns + int(round(config.start_offset_s * 1e9))
+        self.base_ns = self.start_ns + to_ns(config.start_offset_s)
         if self.base_ns > self.end_ns and reader.message_count:
             raise BagError(
                 f"parameter start_offset = {config.start_offset_s}: beyond the bag's "

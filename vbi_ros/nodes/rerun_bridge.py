@@ -63,6 +63,7 @@ from vbi_ros.nodes.ros_support import declare_clock_epoch, declare_float, declar
 from vbi_ros.nodes.simclock import poll_sim_time
 from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.sensors.catalogue import load_catalogue
+from vbi_ros.simtime import stamp_to_t
 from vbi_ros.viz import rerun_log, ros_decode, scene
 from vbi_ros.viz.blueprint import build_blueprint
 from vbi_ros.viz.ros_decode import IMU_TYPE, TopicLayout, VehicleInfo
@@ -264,7 +265,7 @@ class RerunBridge(Node):
             t_ns, az, _ = ros_decode.imu_sample(msg)
             self._messages += 1
             self._style(path, name, group)
-            rerun_log.log_sample(self.rec, path, (t_ns - self.epoch_ns) * 1e-9, az)
+            rerun_log.log_sample(self.rec, path, stamp_to_t(t_ns, self.epoch_ns), az)
 
         return callback
 
@@ -415,7 +416,7 @@ class RerunBridge(Node):
     def _on_vehicle_imu(self, v: _Vehicle, msg: Imu) -> None:
         t_ns, az, q = ros_decode.imu_sample(msg)
         self._messages += 1
-        t = (t_ns - self.epoch_ns) * 1e-9
+        t = stamp_to_t(t_ns, self.epoch_ns)
         rerun_log.log_sample(self.rec, self._vstyle(v, "imu/accel_z", f"{v.info.name} IMU a_z [m/s², incl. g]"),
                              t, az)
         rerun_log.log_sample(self.rec, self._vstyle(v, "imu/pitch_rate", f"{v.info.name} IMU pitch rate [rad/s]"),

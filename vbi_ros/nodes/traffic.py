@@ -37,6 +37,7 @@ from vbi_ros.nodes.simclock import poll_sim_time
 from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.scenario import load_scenario
 from vbi_ros.sensors.catalogue import load_catalogue
+from vbi_ros.simtime import stamp_to_t
 from vbi_ros.traffic.catalogue import load_catalogue as load_vehicles
 from vbi_ros.traffic.defaults import RandomTrafficParameters, injection
 from vbi_ros.traffic.random_traffic import TrafficVehicle, generate, to_ground_truth
@@ -106,7 +107,7 @@ class Traffic(Node):
     def _send_due(self) -> None:
         ticks = take_all(self._clock_sub)
         if ticks:
-            self._t = (decode_clock(ticks[-1][0]) - self.epoch_ns) * 1e-9
+            self._t = stamp_to_t(decode_clock(ticks[-1][0]), self.epoch_ns)
         while self._pending and self._pending[0][0] <= self._t + self.lookahead:
             start, entry, truth = self._pending.pop(0)
             payload: dict[str, Any] = {"vehicle": entry, "start_time": start}
