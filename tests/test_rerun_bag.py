@@ -268,8 +268,7 @@ def test_live_bridge_writes_file(tmp_path: Path, ros_domain_id: int,
         "scenario": str(E01), "rtf": 1.0, "duration": 1.0, "wait_for_subscribers": 8})
     processes.append(solver)
     assert solver.wait(timeout=40) == 0, stop(solver)
-    time.sleep(1.0)  # the bridge drains its queue
-    out = stop(bridge)
+    out = stop(bridge)  # it logs what is still queued before it closes the file
     assert bridge.returncode == 0, out
     paths = entity_paths(rrd)
     for p in ("/elevation/bridge/deflected", "/sensors/strain/sg_l2", "/sensors/acceleration/acc_l2",

@@ -58,6 +58,7 @@ from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from vbi_ros.errors import ParameterError, VbiError
+from vbi_ros.nodes.polling import take_all
 from vbi_ros.nodes.qos import profile
 from vbi_ros.nodes.ros_support import declare_clock_epoch, declare_float, declare_int, declare_str
 from vbi_ros.nodes.simclock import poll_sim_time
@@ -432,9 +433,20 @@ class RerunBridge(Node):
             self._vseries(v, f"axle_acceleration/{cid}", f"{v.info.name} {cid} [m/s², incl. g]", t, values[:, j])
 
     # ------------------------------------------------------------------ end
+    def _drain(self) -> None:
+        """Log what DDS has delivered but the executor has not run yet (a run that just ended
+        leaves its last messages queued): each subscription's queue, through its callback;
+        twice, for the vehicles the first pass announced."""
+        for _ in range(2):
+            for sub in list(self.subscriptions):
+                for msg, _info in take_all(sub):
+                    sub.callback(msg)
+
     def finish(self) -> int:
-        """Flush and close the recording; stop a serve-mode server (a spawned viewer stays)."""
+        """Log what is still queued, flush and close the recording; stop a serve-mode server
+        (a spawned viewer stays)."""
         try:
+            self._drain()
             self.rec.flush()
             self.rec.disconnect()
         finally:
