@@ -242,8 +242,24 @@ def test_damage_that_does_not_fit_the_bridge(entry: dict[str, object], message: 
     with pytest.raises(CampaignError) as err:
         check_damage(camp)
     assert message in str(err.value)
+    assert err.value.field == "damage[0]." + message.split(".", 1)[1].split(" ", 1)[0]
+    assert err.value.value == entry.get(err.value.field.rsplit(".", 1)[1])
     from vbi_ros.campaign.run import run_campaign
 
     with pytest.raises(CampaignError):
         run_campaign(camp, tmp_path / "out", workers=1)
     assert not (tmp_path / "out").exists()
+    # the CLI's --dry-run refuses what a run refuses: one line, status 2
+    import json
+    import subprocess
+    import sys
+
+    text = QUICK.read_text(encoding="utf-8")
+    line = next(ln for ln in text.splitlines() if ln.startswith("  - {type: stiffness_loss"))
+    bad = tmp_path / "campaign.yaml"
+    bad.write_text(text.replace(line, "  - " + json.dumps(entry)).replace(
+        "bridge: z24_bridge.yaml", f"bridge: {QUICK.parent / 'z24_bridge.yaml'}"), encoding="utf-8")
+    proc = subprocess.run([sys.executable, "-m", "vbi_ros.cli.main", "campaign", str(bad), "--dry-run"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert message in proc.stderr and proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr

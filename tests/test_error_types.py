@@ -114,3 +114,16 @@ def test_field_errors_carry_the_field_the_value_and_what_is_allowed(tmp_path: An
     assert info.value.field is not None and info.value.field.endswith("elements")
     assert isinstance(info.value.value, int) and info.value.value < 0
     assert f"{info.value.field} = {info.value.value}" in str(info.value)
+    assert info.value.allowed and str(info.value).endswith(info.value.allowed)
+
+
+def test_a_prefixed_error_keeps_its_fields() -> None:
+    from vbi_ros.errors import ScenarioError, SolverError, field_error, prefixed
+
+    inner = field_error(ScenarioError, "solver.dt", 0.0, "must be > 0 s")
+    outer = prefixed(inner, "runs[3]")
+    assert type(outer) is ScenarioError and str(outer) == "runs[3]: solver.dt = 0.0: must be > 0 s"
+    assert (outer.field, outer.value, outer.allowed) == ("solver.dt", 0.0, "must be > 0 s")
+    solver = prefixed(SolverError("diverged", step=7, t=0.07, iteration=3, residual=2.5), "e01")
+    assert isinstance(solver, SolverError)
+    assert (solver.step, solver.t, solver.iteration, solver.residual) == (7, 0.07, 3, 2.5)

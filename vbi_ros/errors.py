@@ -86,6 +86,19 @@ def field_error(
     return error
 
 
+def prefixed(exc: VbiError, prefix: str, cls: type[VbiError] | None = None) -> VbiError:
+    """``exc`` re-raised as ``cls`` (default its own class) with ``prefix: `` before its
+    message (the file or run it came from), keeping its structured fields."""
+    new = (cls or type(exc))(f"{prefix}: {exc}")
+    for name in ("field", "value", "allowed"):
+        if getattr(exc, name, None) is not None:
+            setattr(new, name, getattr(exc, name))
+    if isinstance(exc, SolverError) and isinstance(new, SolverError):
+        new.step, new.t, new.iteration = exc.step, exc.t, exc.iteration
+        new.residual, new.vehicles = exc.residual, exc.vehicles
+    return new
+
+
 class _ShortRepr(reprlib.Repr):
     """:mod:`reprlib` with every size bounded, integers included (``repr`` of an integer with
     thousands of digits is slow, and refused past 4300)."""

@@ -63,7 +63,7 @@ from vbi_ros.core.beam import BeamModel, BeamSpec, build_beam
 from vbi_ros.core.simulate import SimulationConfig
 from vbi_ros.core.stepper import CoupledStepper
 from vbi_ros.core.threads import single_blas_thread
-from vbi_ros.errors import OutputError, ScenarioError
+from vbi_ros.errors import OutputError, ScenarioError, prefixed
 from vbi_ros.io.atomic import write_atomic
 
 FloatArray = NDArray[np.float64]
@@ -133,12 +133,14 @@ def check_damage(camp: Campaign) -> None:
     base = campaign_config(camp).beam
     for i, d in enumerate(camp.damage):
         if d.x is not None and not 0.0 <= d.x <= base.length:
-            raise CampaignError(f"{camp.source}: damage[{i}].x = {d.x:g}: must lie on the bridge, "
-                                f"0 <= x <= {base.length:g} m")
+            allowed = f"must lie on the bridge, 0 <= x <= {base.length:g} m"
+            error = CampaignError(f"{camp.source}: damage[{i}].x = {d.x:g}: {allowed}")
+            error.field, error.value, error.allowed = f"damage[{i}].x", d.x, allowed
+            raise error
     try:
         apply_damage(base.spec, camp.damage, math.inf, base.node_x)
     except ScenarioError as exc:
-        raise CampaignError(f"{camp.source}: {exc}") from None
+        raise prefixed(exc, camp.source, CampaignError) from None
 
 
 def damage_truth(beam: BeamModel, entries: tuple[DamageGrowth, ...], day: float) -> list[dict[str, Any]]:

@@ -56,7 +56,7 @@ def parse_formats(text: str) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     from vbi_ros.campaign.run import run_campaign
-    from vbi_ros.campaign.segment import campaign_config, nominal_beam
+    from vbi_ros.campaign.segment import campaign_config, check_damage, nominal_beam
     from vbi_ros.campaign.spec import CampaignError, load_campaign, with_overrides
     from vbi_ros.io.paths import named_output
 
@@ -68,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
     if args.segments is not None and args.segments < 1:
         raise CampaignError(f"--segments = {args.segments}: must be >= 1")
     campaign_config(camp)
+    check_damage(camp)  # what a run refuses, --dry-run refuses too
     beam = nominal_beam(camp)
     if args.dry_run:
         print(f"{camp.source}: {camp.n_segments} segments of {camp.model.segment.length:g} s every "

@@ -111,11 +111,13 @@ def _first_error(exc: ValidationError) -> Any:
 
 def validation_error(exc: ValidationError, source: str) -> ScenarioError:
     """:func:`format_validation_error` as a :class:`ScenarioError` that also carries the
-    field's dotted path (``field``) and the value given (``value``)."""
+    field's dotted path (``field``), the value given (``value``) and pydantic's account of
+    what is allowed (``allowed``)."""
     error = ScenarioError(format_validation_error(exc, source))
     err = _first_error(exc)
     error.field = _path(tuple(err["loc"]))
     error.value = err.get("input")
+    error.allowed = " ".join(str(err["msg"]).removeprefix("Value error, ").split())
     return error
 
 

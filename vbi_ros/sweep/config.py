@@ -20,7 +20,7 @@ from vbi_ros.core.beam import BeamModel
 from vbi_ros.core.iso8608 import Iso8608Spec, generate
 from vbi_ros.core.profile import RoadProfile, SampledProfile
 from vbi_ros.core.simulate import SimulationConfig
-from vbi_ros.errors import ScenarioError
+from vbi_ros.errors import ScenarioError, prefixed
 from vbi_ros.scenario.budget import check_run
 from vbi_ros.scenario.build import build, build_config
 from vbi_ros.scenario.load import LoadedScenario
@@ -54,7 +54,7 @@ def check_run_budget(config: SimulationConfig, where: str) -> None:
     try:
         check_run(config)
     except ScenarioError as exc:
-        raise ScenarioError(f"{where}: {exc}") from None
+        raise prefixed(exc, where) from None
 
 
 def build_run_config(loaded: LoadedScenario, iso: Iso8608Spec | None) -> SimulationConfig:

@@ -20,7 +20,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
-from vbi_ros.errors import ScenarioError, shown
+from vbi_ros.errors import ScenarioError, prefixed, shown
 from vbi_ros.scenario.load import safe_yaml
 from vbi_ros.scenario.reader import read_text
 
@@ -279,7 +279,7 @@ def parse_sweep(text: str, sweep_dir: Path, source: str = "sweep") -> Sweep:
     try:
         _check_keys(model)
     except SweepError as exc:
-        raise SweepError(f"{source}: {exc}") from None
+        raise prefixed(exc, source) from None
     base_path = Path(model.base)
     if not base_path.is_absolute():
         base_path = sweep_dir / base_path
@@ -290,7 +290,7 @@ def parse_sweep(text: str, sweep_dir: Path, source: str = "sweep") -> Sweep:
         base_text = read_text(base_path, "scenario", SweepError)
         base_data = safe_yaml(base_text, str(base_path), SweepError)
     except SweepError as exc:
-        raise SweepError(f"{source}: base = {shown(model.base)}: {exc}") from None
+        raise prefixed(exc, f"{source}: base = {shown(model.base)}") from None
     if not isinstance(base_data, dict):
         raise SweepError(f"{source}: base = {model.base!r}: a scenario must be a YAML mapping")
     return Sweep(model, source, base_path.resolve(), base_data, base_text,
