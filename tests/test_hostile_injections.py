@@ -184,14 +184,20 @@ def test_a_running_solver_counts_hostile_injections_and_carries_on(ros_domain_id
                 inject.publish(String(data=text))
                 if k % 500 == 499:  # the writer keeps 1000: never overwrite what is not yet acked
                     assert inject.wait_for_all_acked(Duration(seconds=60))
-            assert lst.wait_until(accounted, timeout=120), status()
-            with lst._lock:
-                end = float(status()["sim_time"]) + 1.0
             client = AsyncParameterClient(lst.node, "bridge_solver")
             assert client.wait_for_services(timeout_sec=30)
-            future = client.set_parameters([Parameter("duration", value=end)])
-            assert lst.wait_until(future.done, timeout=30)
-            assert all(r.successful for r in future.result().results), future.result()
+            assert lst.wait_until(accounted, timeout=120), status()
+            # End the run a little after the sim time last reported; a duration the solver
+            # has already passed is refused, so try again from the newer report until accepted.
+            for _ in range(10):
+                with lst._lock:
+                    end = float(status()["sim_time"]) + 3.0
+                future = client.set_parameters([Parameter("duration", value=end)])
+                assert lst.wait_until(future.done, timeout=30)
+                if all(r.successful for r in future.result().results):
+                    break
+            else:
+                raise AssertionError(f"the solver refused every duration: {future.result()}")
             assert solver.wait(timeout=120) == 0
             done = lst.wait_until(lambda: any(
                 {kv.key: kv.value for kv in m.status[0].values}.get("sim_time") == f"{end:.6f}"
