@@ -243,6 +243,15 @@ def _regression_novelty(f: FloatArray, temp: FloatArray, ok: NDArray[np.bool_], 
             break
         train = train & ~outliers
         trimmed += int(outliers.sum())
+    else:  # the last pass trimmed: the model must be the final training set's
+        coef = np.linalg.lstsq(x_all[train], f[train], rcond=None)[0]
+        pred = x_all @ coef
+        resid = (f - pred) / pred
+        mean = resid[train].mean(axis=0)
+        cov = np.cov(resid[train], rowvar=False).reshape(p, p)
+        d = resid - mean
+        t2 = np.where(ok, np.einsum("ij,jk,ik->i", np.nan_to_num(d), np.linalg.inv(cov), np.nan_to_num(d)),
+                      np.nan)
     return {"t2": t2, "trimmed": trimmed, "train": train, "coef": coef, "knee": knee, "resid": resid,
             "cov": cov, "mean": mean, "n_train": int(train.sum()), "pred": pred, "dims": p,
             "metric": np.linalg.inv(cov), "pca": None}
@@ -272,6 +281,9 @@ def _pca_novelty(f: FloatArray, ok: NDArray[np.bool_], train: NDArray[np.bool_],
             break
         train = train & ~outliers
         trimmed += int(outliers.sum())
+    else:  # the last pass trimmed: the model must be the final training set's
+        model = fit_pca(f[train], k)
+        pred, t2 = apply(model)
     lam = model.variances[k:]
     return {"t2": t2, "trimmed": trimmed, "train": train, "coef": None, "knee": None,
             "resid": (f - pred) / pred, "cov": np.diag(lam), "mean": np.zeros(dims),
@@ -320,7 +332,10 @@ def score_campaign(camp: Campaign, folder: Path, write: bool = True) -> dict[str
         })
     day = np.array([r["mid_day"] for r in rows])
     onset = camp.onset_day
-    healthy_test = (~nov["train"]) & nov["ok"] & ((day < onset) if onset is not None else True)
+    # The healthy test period starts after the training period: a training segment trimmed as
+    # an outlier is neither trained on nor scored.
+    healthy_test = (day >= camp.model.shm.training_days) & nov["ok"] & (
+        (day < onset) if onset is not None else True)
     n_h = int(healthy_test.sum())
     false_alarms = [int(rows[i]["index"]) for i in np.flatnonzero(healthy_test & nov["alarm"])]
     detection: dict[str, Any] = {"onset_day": onset}
