@@ -214,6 +214,7 @@ def test_bag_deflected_shape_equals_nodal_displacement(converted: Path, e01_bag:
     assert len(boxes[-1]) == 2  # tractor and trailer
 
 
+@pytest.mark.slow  # shares the slow tests' converted bag fixture
 def test_bag_blueprint_and_timing(converted: Path, e01_bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from rerun.chunk import RrdReader
 

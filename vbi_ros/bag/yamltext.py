@@ -4,9 +4,11 @@
 offered QoS profiles; a long random-traffic recording has thousands of topics (four per
 vehicle). PyYAML's pure-Python emitter needed about 5 ms a topic on the project machine, so
 closing a bag of 4000 topics took longer than the launcher's SIGINT grace period and the
-recorder was killed with the bag unclosed. libyaml's emitter (``yaml.CSafeDumper``) writes the
-same text several times faster; PyYAML's own emitter is the fallback when libyaml is missing.
-``tests/test_bag_yamltext.py`` holds the two to the same text.
+recorder was killed with the bag unclosed. libyaml's emitter (``yaml.CSafeDumper``) is several
+times faster and writes the same text for printable text of the Basic Multilingual Plane —
+what metadata holds; characters beyond it and control characters it escapes ("\\U0001F600")
+where PyYAML writes them as they are, and either is read back as the same string. PyYAML's
+own emitter is the fallback when libyaml is missing. ``tests/test_bag_yamltext.py`` checks both.
 
 Output: block style, keys in insertion order, no ``&id`` aliases, lines up to 4096 characters.
 """

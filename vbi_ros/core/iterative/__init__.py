@@ -59,6 +59,9 @@ Modules: :mod:`~vbi_ros.core.iterative.solve` (the entry point),
 :mod:`~vbi_ros.core.iterative.moving_loads` (the schemes) and
 :mod:`~vbi_ros.core.iterative.output` (the solution in :func:`~vbi_ros.core.simulate.simulate`'s
 layout).
+
+``DENSE_STATE_MAX_DOFS`` is re-exported for reading; the integrator reads its own
+(``vbi_ros.core.iterative.integrator.DENSE_STATE_MAX_DOFS``), which is the one to change.
 """
 
 from vbi_ros.core.iterative.convergence import RELATIVE_FLOOR, ConvergenceCriterion
