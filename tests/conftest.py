@@ -41,6 +41,12 @@ def ros_domain_id(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
     yield domain
 
 
+#: Fixtures that start DDS participants or node processes: a test using one (directly or
+#: through another fixture) is marked ``ros``. ``e01_bag`` (test_rerun_bag.py) records E01 with
+#: the recorder and bridge_solver nodes on a domain of its own.
+NODE_FIXTURES = frozenset({"ros_domain_id", "e01_bag"})
+
+
 def _tier(item: pytest.Item) -> int:
     """0: in-process tests, 1: ``ros``, 2: ``slow``."""
     if item.get_closest_marker("slow") is not None:
@@ -49,11 +55,12 @@ def _tier(item: pytest.Item) -> int:
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Tests that start DDS participants (they take ``ros_domain_id``) are marked ``ros``; the
+    """Tests that start DDS participants (they take a :data:`NODE_FIXTURES` fixture) are marked
+    ``ros``; the
     run takes the tiers in order — in-process tests, then ``ros``, then ``slow`` — so that
     README's one test command (and CI) reports a broken engine within its first minutes,
     before the node tests. The sort is stable: within a tier, files keep their order."""
     for item in items:
-        if "ros_domain_id" in getattr(item, "fixturenames", ()):
+        if NODE_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.ros)
     items.sort(key=_tier)

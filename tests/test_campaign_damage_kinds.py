@@ -229,6 +229,7 @@ def test_damage_field_errors(entry: dict[str, object], message: str) -> None:
     assert message in str(err.value) and "\n" not in str(err.value)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("entry", "message"), [
     ({"type": "support_degradation", "x": 20.0, "stiffness": 1e9, "fraction": 0.3, "onset_day": 1},
      "damage[0].x = 20.0: no support of the bridge there"),

@@ -620,6 +620,7 @@ def test_flipped_chunk_byte_report(layout: Layout, tmp_path: Path) -> None:
                                 "be saved (see above)"]
 
 
+@pytest.mark.slow
 def test_reference_bags_verify_and_recover_complete(tmp_path: Path) -> None:
     for name in ("e01", "random_traffic"):
         bag = tmp_path / name

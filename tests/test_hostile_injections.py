@@ -126,6 +126,7 @@ def test_any_text_or_bytes_is_parsed_or_refused(text: str, data: bytes) -> None:
             pass
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(st.sampled_from(sorted(GOOD)), json_values)
 def test_a_valid_vehicle_with_one_field_replaced_is_parsed_or_refused(field: str, value: Any) -> None:

@@ -183,6 +183,7 @@ def test_lift_off_log_lines() -> None:
                                              "total 25.6 ms")
 
 
+@pytest.mark.slow
 def test_offline_bag_holds_the_lift_off_events_the_live_node_publishes(tmp_path: Any) -> None:
     """stream_event into the offline bag writer: /ground_truth/wheel_liftoff carries the live
     event's lift-off events (same JSON) at their sim times, the end summary included."""

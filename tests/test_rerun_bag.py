@@ -125,8 +125,9 @@ def e01_bag(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
         solver = node_process("vbi_ros.nodes.bridge_solver", {
             "scenario": str(E01), "rtf": 1.0, "duration": 1.0, "wait_for_subscribers": 10})
         try:
+            # The solver ends once the recorder has acknowledged everything it published,
+            # and the recorder writes what it was delivered before it closes the bag.
             status = solver.wait(timeout=60)
-            time.sleep(0.5)
         finally:
             solver_out = stop(solver)
             recorder_out = stop(recorder)
@@ -235,6 +236,7 @@ def test_bag_blueprint_and_timing(converted: Path, e01_bag: Path, capsys: pytest
     assert "wrote" in capsys.readouterr().out and out.is_file()
 
 
+@pytest.mark.slow
 def test_bag_without_expected_topics(tmp_path: Path, e01_bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
     data = yaml.safe_load((REPO_ROOT / "msgs_config" / "sensors.yaml").read_text())
     data["ground_truth"]["bridge_shape"]["topic"] = "/other/deflection"
