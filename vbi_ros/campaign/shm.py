@@ -229,21 +229,8 @@ def _regression_novelty(f: FloatArray, temp: FloatArray, ok: NDArray[np.bool_], 
     chi = float(scipy.stats.chi2.ppf(TRIM_QUANTILE, p))
     coef = np.linalg.lstsq(x_all[train], f[train], rcond=None)[0]
     train, trimmed = _robust_screen((f - x_all @ coef)[train], train, p)
-    for _ in range(TRIM_PASSES + 1):
-        coef = np.linalg.lstsq(x_all[train], f[train], rcond=None)[0]
-        pred = x_all @ coef
-        resid = (f - pred) / pred
-        mean = resid[train].mean(axis=0)
-        cov = np.cov(resid[train], rowvar=False).reshape(p, p)
-        inv = np.linalg.inv(cov)
-        d = resid - mean
-        t2 = np.where(ok, np.einsum("ij,jk,ik->i", np.nan_to_num(d), inv, np.nan_to_num(d)), np.nan)
-        outliers = train & (t2 > chi)
-        if not outliers.any() or int((train & ~outliers).sum()) < p + 5:
-            break
-        train = train & ~outliers
-        trimmed += int(outliers.sum())
-    else:  # the last pass trimmed: the model must be the final training set's
+
+    def fit(train: NDArray[np.bool_]) -> tuple[Any, ...]:
         coef = np.linalg.lstsq(x_all[train], f[train], rcond=None)[0]
         pred = x_all @ coef
         resid = (f - pred) / pred
@@ -252,6 +239,17 @@ def _regression_novelty(f: FloatArray, temp: FloatArray, ok: NDArray[np.bool_], 
         d = resid - mean
         t2 = np.where(ok, np.einsum("ij,jk,ik->i", np.nan_to_num(d), np.linalg.inv(cov), np.nan_to_num(d)),
                       np.nan)
+        return coef, pred, resid, mean, cov, t2
+
+    for _ in range(TRIM_PASSES + 1):
+        coef, pred, resid, mean, cov, t2 = fit(train)
+        outliers = train & (t2 > chi)
+        if not outliers.any() or int((train & ~outliers).sum()) < p + 5:
+            break
+        train = train & ~outliers
+        trimmed += int(outliers.sum())
+    else:  # the last pass trimmed: the model must be the final training set's
+        coef, pred, resid, mean, cov, t2 = fit(train)
     return {"t2": t2, "trimmed": trimmed, "train": train, "coef": coef, "knee": knee, "resid": resid,
             "cov": cov, "mean": mean, "n_train": int(train.sum()), "pred": pred, "dims": p,
             "metric": np.linalg.inv(cov), "pca": None}
