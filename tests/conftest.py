@@ -56,10 +56,9 @@ def _tier(item: pytest.Item) -> int:
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Tests that start DDS participants (they take a :data:`NODE_FIXTURES` fixture) are marked
-    ``ros``; the
-    run takes the tiers in order — in-process tests, then ``ros``, then ``slow`` — so that
-    README's one test command (and CI) reports a broken engine within its first minutes,
-    before the node tests. The sort is stable: within a tier, files keep their order."""
+    ``ros``; the run takes the tiers in order — in-process tests, then ``ros``, then ``slow`` —
+    so that README's one test command (and CI) reports a broken engine within its first
+    minutes, before the node tests. The sort is stable: within a tier, files keep their order."""
     for item in items:
         if NODE_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.ros)
