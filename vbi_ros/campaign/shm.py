@@ -39,9 +39,10 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import scipy.stats
@@ -218,6 +219,25 @@ def _robust_screen(r0: FloatArray, train: NDArray[np.bool_], p: int) -> tuple[ND
     return train, 0
 
 
+_Model = TypeVar("_Model")
+
+
+def _trim_outliers(fit: Callable[[NDArray[np.bool_]], tuple[_Model, FloatArray]], train: NDArray[np.bool_],
+                   trimmed: int, chi: float, p: int) -> tuple[_Model, FloatArray, NDArray[np.bool_], int]:
+    """Refit without the training segments whose T² is above ``chi``, at most ``TRIM_PASSES``
+    times and never below p + 5 segments; (model, T², training mask, segments trimmed), the
+    model always fitted on the final mask. ``fit(train)`` gives (model, T² of every row)."""
+    for _ in range(TRIM_PASSES + 1):
+        model, t2 = fit(train)
+        outliers = train & (t2 > chi)
+        if not outliers.any() or int((train & ~outliers).sum()) < p + 5:
+            return model, t2, train, trimmed
+        train = train & ~outliers
+        trimmed += int(outliers.sum())
+    model, t2 = fit(train)  # the last pass trimmed
+    return model, t2, train, trimmed
+
+
 def _regression_novelty(f: FloatArray, temp: FloatArray, ok: NDArray[np.bool_], train: NDArray[np.bool_],
                         freezing_knee: float | None) -> dict[str, Any]:
     """Regression on the measured temperature, T² of the relative residuals (module docstring)."""
@@ -230,7 +250,7 @@ def _regression_novelty(f: FloatArray, temp: FloatArray, ok: NDArray[np.bool_], 
     coef = np.linalg.lstsq(x_all[train], f[train], rcond=None)[0]
     train, trimmed = _robust_screen((f - x_all @ coef)[train], train, p)
 
-    def fit(train: NDArray[np.bool_]) -> tuple[Any, ...]:
+    def fit(train: NDArray[np.bool_]) -> tuple[tuple[Any, ...], FloatArray]:
         coef = np.linalg.lstsq(x_all[train], f[train], rcond=None)[0]
         pred = x_all @ coef
         resid = (f - pred) / pred
@@ -239,17 +259,9 @@ def _regression_novelty(f: FloatArray, temp: FloatArray, ok: NDArray[np.bool_], 
         d = resid - mean
         t2 = np.where(ok, np.einsum("ij,jk,ik->i", np.nan_to_num(d), np.linalg.inv(cov), np.nan_to_num(d)),
                       np.nan)
-        return coef, pred, resid, mean, cov, t2
+        return (coef, pred, resid, mean, cov), t2
 
-    for _ in range(TRIM_PASSES + 1):
-        coef, pred, resid, mean, cov, t2 = fit(train)
-        outliers = train & (t2 > chi)
-        if not outliers.any() or int((train & ~outliers).sum()) < p + 5:
-            break
-        train = train & ~outliers
-        trimmed += int(outliers.sum())
-    else:  # the last pass trimmed: the model must be the final training set's
-        coef, pred, resid, mean, cov, t2 = fit(train)
+    (coef, pred, resid, mean, cov), t2, train, trimmed = _trim_outliers(fit, train, trimmed, chi, p)
     return {"t2": t2, "trimmed": trimmed, "train": train, "coef": coef, "knee": knee, "resid": resid,
             "cov": cov, "mean": mean, "n_train": int(train.sum()), "pred": pred, "dims": p,
             "metric": np.linalg.inv(cov), "pca": None}
@@ -269,19 +281,14 @@ def _pca_novelty(f: FloatArray, ok: NDArray[np.bool_], train: NDArray[np.bool_],
         t2[ok] = model.t2(f[ok])
         return pred, t2
 
+    def fit(train: NDArray[np.bool_]) -> tuple[tuple[PcaModel, FloatArray], FloatArray]:
+        model = fit_pca(f[train], k)
+        pred, t2 = apply(model)
+        return (model, pred), t2
+
     pred = apply(fit_pca(f[train], k))[0]
     train, trimmed = _robust_screen(((f - pred) / pred)[train], train, p)
-    for _ in range(TRIM_PASSES + 1):
-        model = fit_pca(f[train], k)
-        pred, t2 = apply(model)
-        outliers = train & (t2 > chi)
-        if not outliers.any() or int((train & ~outliers).sum()) < p + 5:
-            break
-        train = train & ~outliers
-        trimmed += int(outliers.sum())
-    else:  # the last pass trimmed: the model must be the final training set's
-        model = fit_pca(f[train], k)
-        pred, t2 = apply(model)
+    (model, pred), t2, train, trimmed = _trim_outliers(fit, train, trimmed, chi, p)
     lam = model.variances[k:]
     return {"t2": t2, "trimmed": trimmed, "train": train, "coef": None, "knee": None,
             "resid": (f - pred) / pred, "cov": np.diag(lam), "mean": np.zeros(dims),
