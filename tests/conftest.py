@@ -32,10 +32,15 @@ SCENARIOS = REPO_ROOT / "scenarios"
 _domain_ids = itertools.count(os.getpid() % 101)
 
 
+def next_domain_id() -> int:
+    """A ROS_DOMAIN_ID of its own (1-101, never the default 0) for a test or fixture."""
+    return 1 + next(_domain_ids) % 101
+
+
 @pytest.fixture
 def ros_domain_id(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
     """A ROS_DOMAIN_ID of its own for each test that starts ROS 2 nodes."""
-    domain = 1 + next(_domain_ids) % 101
+    domain = next_domain_id()
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     yield domain

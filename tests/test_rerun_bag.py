@@ -28,7 +28,7 @@ import yaml
 
 from vbi_ros.cli.main import main
 
-from conftest import REPO_ROOT, SCENARIOS, _domain_ids
+from conftest import REPO_ROOT, SCENARIOS, next_domain_id
 from ros_helpers import node_process, stop
 
 E01 = SCENARIOS / "e01_example.yaml"
@@ -118,7 +118,7 @@ def e01_bag(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     """
     bag = tmp_path_factory.mktemp("rerun_bag") / "e01_bag"
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("ROS_DOMAIN_ID", str(next(_domain_ids) % 230))
+        mp.setenv("ROS_DOMAIN_ID", str(next_domain_id()))
         mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         recorder = node_process("vbi_ros.nodes.recorder", {
             "output": str(bag), "scenario": str(E01), "time_source": "sim", "discovery_period": 0.1})
