@@ -4,21 +4,25 @@ the engine filled step by step as the bridge_solver node does, no DDS."""
 from __future__ import annotations
 
 import json
+import re
 from collections import defaultdict
+from pathlib import Path
 from typing import Any
 
 import pytest
 
+from vbi_ros.errors import ScenarioError
 from vbi_ros.live.event import LiveEvent
 from vbi_ros.live.liftoff import LiftoffEvent, LiftoffKind, LiftoffTally
-from vbi_ros.live.outbox import Outbox, group_topics, vehicle_topics
+from vbi_ros.live.outbox import Outbox, group_topics, shared_topics, vehicle_topics
 from vbi_ros.live.release import Outgoing, ReleaseQueue
 from vbi_ros.live.step_plan import Join, Leave, Tallied
 from vbi_ros.scenario import build_config, load_scenario
-from vbi_ros.sensors.catalogue import load_catalogue
+from vbi_ros.sensors.catalogue import Catalogue, load_catalogue
+from vbi_ros.sensors.vehicle_streams import message_vehicle
 from vbi_ros.simtime import to_ns
 
-from conftest import SCENARIOS
+from conftest import REPO_ROOT, SCENARIOS
 
 E01 = SCENARIOS / "e01_example.yaml"
 LIFTOFF = SCENARIOS / "liftoff_quarter_car.yaml"
@@ -28,10 +32,10 @@ def text(data: str) -> tuple[str, str]:
     return ("text", data)
 
 
-def stream(scenario: Any, duration: float, steps_per_batch: int = 200,
-           check_released: bool = False) -> tuple[list[Outgoing[Any]], Outbox]:
+def stream(scenario: Any, duration: float, steps_per_batch: int = 200, check_released: bool = False,
+           catalogue: Catalogue | None = None) -> tuple[list[Outgoing[Any]], Outbox]:
     """Everything the outbox queues through ``duration``, popped step by step."""
-    cat = load_catalogue(None)
+    cat = catalogue or load_catalogue(None)
     config = build_config(load_scenario(scenario))
     event = LiveEvent(config, cat, noise=False)
     queue: ReleaseQueue[Any] = ReleaseQueue(to_ns(cat.clock.period))
@@ -149,8 +153,9 @@ def test_a_vehicle_that_left_leaves_no_state_behind() -> None:
     for name in left:
         own = set(outbox.remove_vehicle(name).values())
         assert own == set(vehicle_topics(cat, name).values())
-        assert not own & outbox.held_topics(), own & outbox.held_topics()
-    assert "/bridge/strain" in outbox.held_topics()  # the bridge's windows are still held
+        assert not {s for s in outbox.held_streams() if s[1] == name}
+        assert not own & {topic for topic, _ in outbox.held_streams()}
+    assert ("/bridge/strain", "") in outbox.held_streams()  # the bridge's windows are still held
 
 
 @pytest.mark.parametrize("duration", [0.5])
@@ -177,3 +182,51 @@ def test_the_lift_off_tally_counts_a_vehicle_once_until_its_summary() -> None:
     tally.published(1, 1)
     tally.published(1, 0)
     assert (tally.lifts, tally.vehicles) == (2, 1)
+
+
+TRAFFIC = REPO_ROOT / "msgs_config" / "sensors_traffic.yaml"
+ROS_TYPES = {"imu": "sensor_msgs/msg/Imu", "axle_accelerometers": "trajectory_msgs/msg/JointTrajectory",
+             "vehicle_state": "trajectory_msgs/msg/JointTrajectory", "odometry": "nav_msgs/msg/Odometry"}
+
+
+def test_shared_vehicle_topics_carry_each_vehicles_own_messages_told_apart_by_frame_id() -> None:
+    """The traffic catalogue puts every vehicle on the same four topics. Read with rosbags'
+    CDR decoder, each message names its vehicle in its frame id, and per vehicle the stream is
+    byte for byte what the default catalogue publishes on that vehicle's own topic."""
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    own_cat, shared_cat = load_catalogue(None), load_catalogue(TRAFFIC)
+    assert shared_topics(own_cat) == set()
+    shared = vehicle_topics(shared_cat, "anything")
+    assert shared_topics(shared_cat) == set(shared.values()) and len(shared) == 4
+    own_out, own_box = stream(E01, 3.0, catalogue=own_cat)
+    shared_out, shared_box = stream(E01, 3.0, catalogue=shared_cat)
+    for name in ("two_axle_car", "truck_2a3"):
+        for kind, topic in vehicle_topics(own_cat, name).items():
+            expected = [(i.release_ns, bytes(i.payload)) for i in own_out if i.topic == topic]
+            got = []
+            for i in shared_out:
+                if i.topic != shared[kind]:
+                    continue
+                msg = store.deserialize_cdr(bytes(i.payload), ROS_TYPES[kind])
+                frame = msg.child_frame_id if kind == "odometry" else msg.header.frame_id
+                assert frame.split("/")[1] in {"imu", "axle_accelerometers", "vehicle_state", "front_axle"}
+                if message_vehicle(msg) == name:
+                    got.append((i.release_ns, bytes(i.payload)))
+            assert expected and got == expected, (name, kind, len(expected), len(got))
+    # The bridge's streams do not change, and a vehicle that left leaves no state behind.
+    bridge = [(i.topic, i.release_ns) for i in own_out if i.topic.startswith("/bridge/")]
+    assert bridge == [(i.topic, i.release_ns) for i in shared_out if i.topic.startswith("/bridge/")]
+    for name in ("two_axle_car", "truck_2a3"):
+        shared_box.remove_vehicle(name)
+    assert {v for _, v in shared_box.held_streams()} == {""}
+
+
+def test_a_vehicle_topic_template_takes_name_once_or_not_at_all(tmp_path: Path) -> None:
+    text = TRAFFIC.read_text(encoding="utf-8")
+    for bad, why in (("/vehicles/{name}/{name}/imu", "may appear once"), ("/vehicles/{id}/imu", "only placeholder")):
+        path = tmp_path / "cat.yaml"
+        path.write_text(text.replace("topic: /vehicles/imu ", f"topic: {bad} "), encoding="utf-8")
+        with pytest.raises(ScenarioError, match=re.escape(why)):
+            load_catalogue(path)

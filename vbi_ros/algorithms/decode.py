@@ -24,6 +24,7 @@ from vbi_ros.algorithms.base import Requirement, VehicleGroup, vehicle_group
 from vbi_ros.sensors.axle_detectors import AxleDetection, AxleEvent
 from vbi_ros.sensors.catalogue import Catalogue
 from vbi_ros.sensors.stream import Samples
+from vbi_ros.sensors.vehicle_streams import is_shared, message_vehicle
 
 FloatArray = NDArray[np.float64]
 
@@ -39,6 +40,10 @@ class TopicKind(str, Enum):
     VEHICLE_LIST = "vehicle_list"
 
 
+VEHICLE_KINDS = (TopicKind.VEHICLE_IMU, TopicKind.VEHICLE_AXLES, TopicKind.VEHICLE_ODOMETRY)
+"""The topic kinds of a vehicle's own streams."""
+
+
 @dataclass(frozen=True)
 class VehicleItem:
     """A ground-truth vehicle record (``/ground_truth/vehicle_list``), not given to algorithms."""
@@ -52,7 +57,7 @@ Item = Samples | AxleDetection | AxleEvent | VehicleItem
 @dataclass(frozen=True)
 class TopicRoute:
     kind: TopicKind
-    group: str = ""  # bridge group, or vehicle name for vehicle topics
+    group: str = ""  # bridge group; vehicle name for a vehicle's own topic, "" on a shared one
     channel: str = ""  # accelerometer id
 
 
@@ -61,6 +66,9 @@ def _stamp(msg: Any) -> int:
 
 
 def _template_regex(template: str) -> re.Pattern[str]:
+    """Matches the topics of ``template``: group ``name`` is the vehicle's, empty on a shared topic."""
+    if is_shared(template):
+        return re.compile("^" + re.escape(template) + "(?P<name>)$")
     head, _, tail = template.partition("{name}")
     return re.compile("^" + re.escape(head) + r"(?P<name>[^/]+)" + re.escape(tail) + "$")
 
@@ -107,6 +115,11 @@ class MessageDecoder:
                 TopicKind.VEHICLE_AXLES: v.axle_accelerometers.topic.format(name=name),
                 TopicKind.VEHICLE_ODOMETRY: v.odometry.topic.format(name=name)}
 
+    def vehicle_route(self, kind: TopicKind, name: str) -> TopicRoute:
+        """The route of vehicle ``name``'s topic of ``kind``: on a shared topic every message
+        names its vehicle (:mod:`vbi_ros.sensors.vehicle_streams`)."""
+        return self.route(self.vehicle_topics(name)[kind]) or TopicRoute(kind, name)
+
     def requirement_topics(self, requirement: Requirement) -> tuple[str, ...]:
         """Topic names (or patterns with ``{name}``) that satisfy ``requirement``."""
         br = self.catalogue.bridge
@@ -143,6 +156,8 @@ class MessageDecoder:
     def decode(self, route: TopicRoute, msg: Any) -> list[Item]:
         """The items of one message on a topic routed as ``route``."""
         kind = route.kind
+        if kind in VEHICLE_KINDS and not route.group:  # a shared topic: the frame id names the vehicle
+            route = TopicRoute(kind, message_vehicle(msg))
         if kind in (TopicKind.BRIDGE_CHANNELS, TopicKind.VEHICLE_AXLES):
             points = list(msg.points)
             if not points:

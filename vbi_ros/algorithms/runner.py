@@ -605,10 +605,12 @@ def stream_bag(path: str | Path, catalogue: Catalogue, sinks: Sequence[StreamSin
 
     from vbi_ros.bag.epoch import bag_epoch_ns
     from vbi_ros.bag.reader import BagReader
+    from vbi_ros.bag.vehicle_layout import catalogue_for_bag
     from vbi_ros.nodes.ros_support import import_message_type
 
     with BagReader(path) as reader:
-        decoder = MessageDecoder(catalogue, bag_epoch_ns(reader))  # stamps -> sim time
+        # stamps -> sim time; the vehicle topics the bag's run recorded
+        decoder = MessageDecoder(catalogue_for_bag(reader, catalogue), bag_epoch_ns(reader))
         topics = {t.name: t for t in reader.topics}
         missing = decoder.missing(requirements, topics)
         if missing:

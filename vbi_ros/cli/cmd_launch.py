@@ -87,6 +87,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:  # type: ignore[ty
     p.add_argument("--clock-epoch", default=None, metavar="ISO8601|now",
                    help="wall-clock date of sim time t = 0 in every stamp (default: the scenario's "
                    "clock.epoch, 2026-01-01T00:00:00Z)")
+    p.add_argument("--sensors", default=None, metavar="CATALOGUE.yaml",
+                   help="topic/sensor catalogue of every node (default: msgs_config/sensors.yaml; "
+                   "msgs_config/sensors_traffic.yaml shares the vehicle topics among all vehicles, "
+                   "for long random-traffic runs)")
     p.add_argument("--single-process", action="store_true",
                    help="run every node in this process with one SingleThreadedExecutor")
     p.add_argument("--set", dest="overrides", action="append", default=[],
@@ -134,7 +138,7 @@ def _campaign_graph(args: argparse.Namespace) -> GraphSpec:
 
     not_here = {"--duration": args.duration, "--rerun": args.rerun, "--algorithm": args.algorithm,
                 "--algorithm-output": args.algorithm_output, "--algorithm-model": args.algorithm_model,
-                "--clock-epoch": args.clock_epoch}
+                "--clock-epoch": args.clock_epoch, "--sensors": args.sensors}
     for option, value in not_here.items():
         if value is not None:
             why = ("the stream ends after its last segment: choose them with --segments N"
@@ -162,7 +166,7 @@ def _scenario_graph(args: argparse.Namespace) -> GraphSpec:
         args.scenario, rtf=args.rtf, duration=args.duration, record_bag=args.record,
         rerun=args.rerun, single_process=args.single_process, extra=args.overrides,
         wait_for=args.wait_for, algorithm=args.algorithm, algorithm_output=args.algorithm_output,
-        clock_epoch=args.clock_epoch, algorithm_model=args.algorithm_model,
+        clock_epoch=args.clock_epoch, algorithm_model=args.algorithm_model, sensors=args.sensors,
     )
 
 

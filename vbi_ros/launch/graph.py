@@ -53,6 +53,8 @@ START_ORDER: tuple[str, ...] = (RECORDER, RERUN_BRIDGE, ALGORITHM_RUNNER, TRAFFI
 
 #: Nodes that follow sim time (``use_sim_time: true``); the bridge solver is the clock.
 SIM_TIME_NODES: frozenset[str] = frozenset({TRAFFIC, RECORDER, RERUN_BRIDGE, ALGORITHM_RUNNER})
+CATALOGUE_NODES: tuple[str, ...] = (BRIDGE_SOLVER, TRAFFIC, RERUN_BRIDGE, ALGORITHM_RUNNER)
+"""The nodes that read the topic/sensor catalogue (their ``sensors`` parameter)."""
 
 #: The node whose successful exit (status 0) ends the whole launch.
 PRIMARY_NODE = BRIDGE_SOLVER
@@ -360,6 +362,7 @@ def graph_for_scenario(
     algorithm_output: str | Path | None = None,
     clock_epoch: str | None = None,
     algorithm_model: str | Path | None = None,
+    sensors: str | Path | None = None,
 ) -> GraphSpec:
     """The default graph of a scenario: bridge_solver + traffic (+ recorder, + rerun_bridge,
     + algorithm_runner).
@@ -372,7 +375,8 @@ def graph_for_scenario(
     time t = 0 waits for (the recorder, Rerun bridge and algorithm runner are always waited for),
     ``algorithm_model`` is the healthy bridge model's scenario the algorithm gets (required
     by the algorithm runner when the scenario has ``bridge.damage``),
-    ``clock_epoch`` overrides the scenario's ``clock.epoch``, and ``extra`` holds
+    ``clock_epoch`` overrides the scenario's ``clock.epoch``, ``sensors`` is the topic/sensor
+    catalogue of every node that reads one (validated here; None: each node's default), and ``extra`` holds
     ``NODE.PARAM=VALUE`` overrides applied last. Paths are made absolute. Raises
     :class:`VbiError` (missing scenario file, bad values).
     """
@@ -424,6 +428,14 @@ def graph_for_scenario(
     token = uuid.uuid4().hex[:12]
     params[BRIDGE_SOLVER]["run_token"] = token
     params[TRAFFIC]["run_token"] = token
+    if sensors is not None:
+        from vbi_ros.sensors.catalogue import load_catalogue
+
+        catalogue = Path(sensors).expanduser().resolve()
+        load_catalogue(catalogue)  # one line if it is missing or invalid, before any node starts
+        for name in CATALOGUE_NODES:
+            if name in params:
+                params[name]["sensors"] = str(catalogue)
     for name, node_params in params.items():
         node_params["clock_epoch"] = epoch
         if name in SIM_TIME_NODES:

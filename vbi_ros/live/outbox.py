@@ -15,7 +15,9 @@ by step (:mod:`vbi_ros.live.step_plan`):
 * queue markers: :class:`~vbi_ros.live.step_plan.Join` at a vehicle's join time and
   :class:`~vbi_ros.live.step_plan.Leave` after its last message.
 
-Topics come from the catalogue; ``group_topic`` maps the bridge groups and ground-truth keys
+Topics come from the catalogue; a vehicle topic is its own or shared by every vehicle
+(:mod:`vbi_ros.sensors.vehicle_streams`), so per-vehicle state is kept by vehicle and the
+batched streams by ``(topic, vehicle)``. ``group_topic`` maps the bridge groups and ground-truth keys
 (``accelerometers/<id>`` for per-sensor Imu topics, ``strain_gauges``, ``bridge_shape``,
 ``markers``, ``vehicle_list``, ``axle_detectors``, ``axle_truth``, ``wheel_liftoff``) to theirs.
 Stamps are ``epoch_ns`` + sim time; release times are ns of sim time; ``duration_s`` (0: until
@@ -45,11 +47,14 @@ from vbi_ros.live.release import ReleaseQueue
 from vbi_ros.live.step_plan import Join, Leave, Tallied
 from vbi_ros.sensors.catalogue import Catalogue
 from vbi_ros.sensors.stream import FloatArray, Samples
+from vbi_ros.sensors.vehicle_streams import Stream, shared_topics, vehicle_topics
 from vbi_ros.simtime import to_ns, to_ns_array
 
 IMU_TYPE = "sensor_msgs/msg/Imu"
 BRIDGE_GROUPS = ("accelerometers", "strain_gauges", "displacements")
 """The bridge sensor groups of the catalogue, in the order their topics are made."""
+__all__ = ["BRIDGE_GROUPS", "IMU_TYPE", "Outbox", "Stream", "group_topics", "shared_topics", "vehicle_topics"]
+
 TIME_TOLERANCE_S = 1e-12
 """Slack when sim times [s] are compared with the run's end or a release step's time."""
 
@@ -78,15 +83,6 @@ def group_topics(catalogue: Catalogue) -> dict[str, str]:
     return out
 
 
-def vehicle_topics(catalogue: Catalogue, name: str) -> dict[str, str]:
-    """A vehicle's topics by kind: ``imu``, ``axle_accelerometers``, ``vehicle_state``, ``odometry``."""
-    v = catalogue.vehicles
-    return {"imu": v.imu.topic.format(name=name),
-            "axle_accelerometers": v.axle_accelerometers.topic.format(name=name),
-            "vehicle_state": catalogue.ground_truth.vehicle_state.topic.format(name=name),
-            "odometry": v.odometry.topic.format(name=name)}
-
-
 class Outbox:
     """Encodes and queues a live event's messages (see the module docstring)."""
 
@@ -106,10 +102,13 @@ class Outbox:
         self._on_join = on_join
         self.vehicle_topics: dict[str, dict[str, str]] = {}  #: vehicle -> topic by kind
         self._vehicle_names: dict[int, str] = {}  # vehicle id -> name, while in the event
-        self._imu_encoders: dict[str, ImuEncoder] = {}  # topic -> encoder
-        self._odometry_encoders: dict[str, OdometryEncoder] = {}  # topic -> encoder
-        self._chunkers: dict[str, WindowChunker] = {}  # batched topic -> its windows
-        self._frames: dict[str, tuple[str, tuple[str, ...]]] = {}  # topic -> (frame_id, channels)
+        self._imu_encoders: dict[str, ImuEncoder] = {}  # bridge topic -> encoder
+        self._vehicle_imu: dict[str, ImuEncoder] = {}  # vehicle -> encoder of its IMU
+        self._odometry_encoders: dict[str, OdometryEncoder] = {}  # vehicle -> encoder
+        # Batched streams by (topic, vehicle): a shared vehicle topic carries one stream per
+        # vehicle, each with its own windows and frame id; the bridge's have vehicle "".
+        self._chunkers: dict[Stream, WindowChunker] = {}
+        self._frames: dict[Stream, tuple[str, tuple[str, ...]]] = {}  # stream -> (frame_id, channels)
         self._markers = MarkerSchedule(catalogue.ground_truth.markers.rate)
         self._marker_encoder = MarkerEncoder()
         self.liftoff_log = LiftoffLog()  #: the summaries queued so far
@@ -128,22 +127,27 @@ class Outbox:
         v = self.catalogue.vehicles
         topics = self.vehicle_topics[name] = vehicle_topics(self.catalogue, name)
         if v.imu.type == IMU_TYPE:
-            self._imu_encoders[topics["imu"]] = vehicle_imu_encoder(v.imu, name)
-        self._odometry_encoders[topics["odometry"]] = odometry_encoder(v.odometry, name)
+            self._vehicle_imu[name] = vehicle_imu_encoder(v.imu, name)
+        self._odometry_encoders[name] = odometry_encoder(v.odometry, name)
         return topics
 
     def remove_vehicle(self, name: str) -> dict[str, str]:
         """Forget a vehicle that left (its messages are out); its topics by kind."""
         topics = self.vehicle_topics.pop(name, {})
+        self._vehicle_imu.pop(name, None)
+        self._odometry_encoders.pop(name, None)
         for topic in topics.values():
-            for held in (self._imu_encoders, self._odometry_encoders, self._chunkers, self._frames):
-                held.pop(topic, None)
+            self._chunkers.pop((topic, name), None)
+            self._frames.pop((topic, name), None)
         return topics
 
-    def held_topics(self) -> set[str]:
-        """The topics the outbox keeps state for (encoders, publication windows, frames): in an
-        endless stream only those of the bridge and of the vehicles still present."""
-        return {*self._imu_encoders, *self._odometry_encoders, *self._chunkers, *self._frames}
+    def held_streams(self) -> set[Stream]:
+        """The streams ``(topic, vehicle)`` the outbox keeps state for (encoders, publication
+        windows, frames; vehicle "" for the bridge's): in an endless stream only those of the
+        bridge and of the vehicles still present."""
+        vehicles = {*self._vehicle_imu, *self._odometry_encoders}
+        return {*((t, "") for t in self._imu_encoders), *self._chunkers, *self._frames,
+                *((t, name) for name in vehicles for t in self.vehicle_topics.get(name, {}).values())}
 
     # ------------------------------------------------------------------ engine
     def start(self) -> None:
@@ -164,8 +168,8 @@ class Outbox:
             self.enqueue(event.advance(n))
             done = event.complete_through
             end_of_run = duration > 0 and done >= duration - TIME_TOLERANCE_S
-            for topic in list(self._chunkers):
-                self._flush_chunks(topic, final=end_of_run, complete=done)
+            for stream in list(self._chunkers):
+                self._flush_chunks(stream, final=end_of_run, complete=done)
             if end_of_run and not self._end_summaries_queued:
                 self._end_summaries_queued = True
                 self.queue_liftoff(event.end_summaries())
@@ -185,7 +189,7 @@ class Outbox:
             if samples.t.size == 0:
                 continue
             if samples.group == "bridge_shape":
-                self._queue_channels(topic_of["bridge_shape"], "bridge", samples)
+                self._queue_channels((topic_of["bridge_shape"], ""), "bridge", samples)
                 self._queue_markers(batch, samples)
                 continue
             spec = getattr(cat.bridge, samples.group)
@@ -196,7 +200,7 @@ class Outbox:
                     q.push_many(topic, ns, self._imu_encoders[topic].encode(samples.t, samples.values[:, c],
                                                                            epoch_ns=epoch))
             else:
-                self._queue_channels(topic_of[samples.group], samples.group, samples)
+                self._queue_channels((topic_of[samples.group], ""), samples.group, samples)
         for vid, groups in batch.vehicles.items():
             name = self._vehicle_names.get(vid, "")
             topics = self.vehicle_topics.get(name)
@@ -208,14 +212,14 @@ class Outbox:
                 topic = topics[samples.group]
                 if samples.group == "imu" and cat.vehicles.imu.type == IMU_TYPE:
                     q.push_many(topic, to_ns_array(samples.t),
-                                self._imu_encoders[topic].encode(samples.t, samples.values[:, 0],
-                                                                 samples.values[:, 1], epoch_ns=epoch))
+                                self._vehicle_imu[name].encode(samples.t, samples.values[:, 0],
+                                                               samples.values[:, 1], epoch_ns=epoch))
                 else:
-                    self._queue_channels(topic, f"{name}/{samples.group}", samples)
+                    self._queue_channels((topic, name), f"{name}/{samples.group}", samples)
             odo = batch.odometry.get(vid)
             if odo is not None:  # one nav_msgs/Odometry per sample, as in the bags
                 topic = topics["odometry"]
-                q.push_many(topic, to_ns_array(odo.t), self._odometry_encoders[topic].encode(
+                q.push_many(topic, to_ns_array(odo.t), self._odometry_encoders[name].encode(
                     odo.t, odo.values[:, 0], odo.values[:, 1], epoch_ns=epoch))
         if "axle_detectors" in topic_of:
             topic = topic_of["axle_detectors"]
@@ -230,9 +234,10 @@ class Outbox:
             self._vehicle_names.pop(rec.vehicle_id, None)
             last = to_ns(float(batch.states.t[-1]))
             for topic in self.vehicle_topics.get(rec.name, {}).values():  # its last windows
-                last = max(last, self._flush_chunks(topic, final=True))
-                self._chunkers.pop(topic, None)
-                self._frames.pop(topic, None)
+                stream = (topic, rec.name)
+                last = max(last, self._flush_chunks(stream, final=True))
+                self._chunkers.pop(stream, None)
+                self._frames.pop(stream, None)
             q.push("", last, Leave(rec.name))
 
     def queue_liftoff(self, events: list[LiftoffEvent]) -> None:
@@ -245,31 +250,31 @@ class Outbox:
             self.queue.push(topic, to_ns(ev.t), Tallied(self._text(ev.to_json()), lifts, vehicles))
 
     # ------------------------------------------------------------------ batched topics
-    def _queue_channels(self, topic: str, frame: str, samples: Samples) -> None:
+    def _queue_channels(self, stream: Stream, frame: str, samples: Samples) -> None:
         """Batched topics: samples into publication windows; each whole window becomes one
         message, released at the window's end (never after the run's end)."""
-        chunker = self._chunkers.get(topic)
+        chunker = self._chunkers.get(stream)
         if chunker is None:
-            chunker = self._chunkers[topic] = WindowChunker(self.period_ns)
-        self._frames[topic] = (frame, samples.channels)
+            chunker = self._chunkers[stream] = WindowChunker(self.period_ns)
+        self._frames[stream] = (frame, samples.channels)
         for t, values in chunker.add(samples.t, samples.values):
-            self._queue_window(topic, t, values)
+            self._queue_window(stream, t, values)
 
-    def _queue_window(self, topic: str, t: FloatArray, values: FloatArray) -> int:
-        frame, channels = self._frames[topic]
+    def _queue_window(self, stream: Stream, t: FloatArray, values: FloatArray) -> int:
+        frame, channels = self._frames[stream]
         release = (to_ns(float(t[0])) // self.period_ns + 1) * self.period_ns
         if self.duration_s > 0:
             release = min(release, to_ns(self.duration_s))
-        self.queue.push(topic, release, encode_channels(frame, channels, t, values, epoch_ns=self.epoch_ns))
+        self.queue.push(stream[0], release, encode_channels(frame, channels, t, values, epoch_ns=self.epoch_ns))
         return release
 
-    def _flush_chunks(self, topic: str, final: bool = False, complete: float | None = None) -> int:
-        """Queue a topic's held window if it is complete (or ``final``); the latest release [ns]."""
-        chunker = self._chunkers.get(topic)
+    def _flush_chunks(self, stream: Stream, final: bool = False, complete: float | None = None) -> int:
+        """Queue a stream's held window if it is complete (or ``final``); the latest release [ns]."""
+        chunker = self._chunkers.get(stream)
         if chunker is None:
             return 0
         windows = chunker.flush() if final else chunker.complete(complete if complete is not None else 0.0)
-        return max((self._queue_window(topic, t, v) for t, v in windows), default=0)
+        return max((self._queue_window(stream, t, v) for t, v in windows), default=0)
 
     def _queue_markers(self, batch: LiveBatch, shape: Samples) -> None:
         """The scene at the shape samples of the batch, at the markers' sim rate: the deflected

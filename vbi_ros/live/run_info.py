@@ -15,7 +15,7 @@ Units: ``dt``, ``clock_period`` and ``publish_period`` in s of sim time, ``bridg
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 from vbi_ros.simtime import format_epoch
@@ -32,12 +32,19 @@ NodeName = tuple[str, str]
 
 
 def run_info_payload(run_id: str, scenario: str, epoch_ns: int, dt: float, clock_period: float,
-                     publish_period: float, bridge_length: float) -> dict[str, object]:
-    """The latched run info of a run (see the module docstring for units)."""
-    return {"run_id": run_id, "scenario": scenario, "clock_epoch": format_epoch(epoch_ns),
-            "clock_epoch_ns": epoch_ns, "dt": dt, "clock_period": clock_period,
-            "publish_period": publish_period, "bridge_length": bridge_length,
-            "stamps": "header stamps and /clock are clock_epoch + sim time; JSON times are sim seconds"}
+                     publish_period: float, bridge_length: float,
+                     vehicle_topics: Mapping[str, str] | None = None) -> dict[str, object]:
+    """The latched run info of a run (see the module docstring for units). ``vehicle_topics``
+    are the catalogue's vehicle topic templates by kind (:mod:`vbi_ros.sensors.vehicle_streams`),
+    so that a bag says where its vehicles' messages are, whatever catalogue reads it."""
+    info: dict[str, object] = {
+        "run_id": run_id, "scenario": scenario, "clock_epoch": format_epoch(epoch_ns),
+        "clock_epoch_ns": epoch_ns, "dt": dt, "clock_period": clock_period,
+        "publish_period": publish_period, "bridge_length": bridge_length,
+        "stamps": "header stamps and /clock are clock_epoch + sim time; JSON times are sim seconds"}
+    if vehicle_topics is not None:
+        info["vehicle_topics"] = dict(vehicle_topics)
+    return info
 
 
 @dataclass

@@ -36,7 +36,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from vbi_ros.algorithms.base import Requirement
-from vbi_ros.algorithms.decode import MessageDecoder, SampleBatcher, TopicKind, TopicRoute, VehicleItem
+from vbi_ros.algorithms.decode import VEHICLE_KINDS, MessageDecoder, SampleBatcher, TopicKind, TopicRoute, VehicleItem
 from vbi_ros.algorithms.runner import Harness, context_for, healthy_model, load_algorithm, requirement_of_group
 from vbi_ros.errors import VbiError
 from vbi_ros.io.atomic import write_json_atomic
@@ -49,6 +49,7 @@ from vbi_ros.scenario.build import vehicle_entry
 from vbi_ros.sensors.axle_detectors import AxleDetection, AxleEvent
 from vbi_ros.sensors.catalogue import load_catalogue
 from vbi_ros.sensors.stream import Samples
+from vbi_ros.sensors.vehicle_streams import shared_topics
 
 NODE_NAME = "algorithm_runner"
 LATE_START_S = 0.1
@@ -56,7 +57,6 @@ LATE_START_S = 0.1
 RESULTS_TOPIC = "/algorithm/results"
 GRAPH_PERIOD_S = 0.25
 """Wall seconds between looks at the ROS graph for new vehicles' topics."""
-VEHICLE_KINDS = (TopicKind.VEHICLE_IMU, TopicKind.VEHICLE_AXLES, TopicKind.VEHICLE_ODOMETRY)
 
 
 def _scenario_epoch(text: str) -> str | None:
@@ -114,6 +114,7 @@ class AlgorithmRunner(Node):
         self._pub = self.create_publisher(String, topic, profile("latched"))
         self._subs: dict[str, Any] = {}
         cat = self.catalogue
+        self._shared = shared_topics(cat)
         static = [(t, r) for t, r in self.decoder._static.items()]  # noqa: SLF001 - same package family
         types = {TopicKind.BRIDGE_CHANNELS: "trajectory_msgs/msg/JointTrajectory",
                  TopicKind.BRIDGE_IMU: "sensor_msgs/msg/Imu", TopicKind.AXLE_EVENTS: "std_msgs/msg/String",
@@ -129,6 +130,7 @@ class AlgorithmRunner(Node):
         length = loaded.scenario.bridge.length
         for i, vehicle in enumerate(loaded.scenario.vehicles):  # they may join at t = 0
             self._follow(vehicle_entry(vehicle, i, length).name)
+        self._follow("")  # the shared vehicle topics, if any: subscribed before t = 0
         wall_timer(self, period, self._poll)
         wall_timer(self, GRAPH_PERIOD_S, self._discover)
         self._log().info(f"{algorithm}: listening on {len(self._subs)} topics, results on {topic}")
@@ -203,7 +205,8 @@ class AlgorithmRunner(Node):
                 self._follow(route.group)
 
     def _follow(self, name: str) -> None:
-        """Subscribe to vehicle ``name``'s IMU, axle-acceleration and odometry topics, those
+        """Subscribe to vehicle ``name``'s IMU, axle-acceleration and odometry topics (name "":
+        the shared ones, :mod:`vbi_ros.sensors.vehicle_streams`), those
         the algorithm is streamed (its ``requires`` and ``uses``; all if it declares neither):
         a vehicle topic followed holds the joins of later vehicles until it is subscribed."""
         v = self.catalogue.vehicles
@@ -216,8 +219,8 @@ class AlgorithmRunner(Node):
                 (TopicKind.VEHICLE_AXLES, "trajectory_msgs/msg/JointTrajectory", v.axle_accelerometers.qos,
                  Requirement.VEHICLE_AXLES),
                 (TopicKind.VEHICLE_ODOMETRY, v.odometry.type, v.odometry.qos, Requirement.VEHICLE_ODOMETRY)):
-            if wanted is None or requirement.value in wanted:
-                self._subscribe(topics[kind], type_name, TopicRoute(kind, name), qos)
+            if (name or topics[kind] in self._shared) and (wanted is None or requirement.value in wanted):
+                self._subscribe(topics[kind], type_name, self.decoder.vehicle_route(kind, name), qos)
 
     def _publish_new(self) -> None:
         for r in self.harness.collect():

@@ -112,6 +112,7 @@ from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.scenario import build_config, load_scenario
 from vbi_ros.scenario.build import vehicle_entry
 from vbi_ros.sensors.catalogue import Catalogue, Topic, load_catalogue
+from vbi_ros.sensors.vehicle_streams import shared_topics, vehicle_templates
 from vbi_ros.simtime import format_epoch, from_ns, parse_epoch, to_ns
 from vbi_ros.stop_flag import StopFlag
 
@@ -258,7 +259,7 @@ class BridgeSolver(Node):
             self.create_subscription(String, cat.traffic.inject.topic, self._on_inject, inject_qos)
         self._run_info_pub.publish(messages.json_string(run_info.run_info_payload(
             self._run_id, loaded.scenario.name, self.epoch_ns, self.dt, cat.clock.period, self.period,
-            self.bridge_length)))
+            self.bridge_length, vehicle_templates(cat))))
         self._sent += 1
         self.create_subscription(String, cat.ground_truth.run_info.topic, self._on_run_info,
                                  profile(cat.ground_truth.run_info.qos))
@@ -304,26 +305,35 @@ class BridgeSolver(Node):
         self._vehicle_pubs: dict[str, dict[str, Any]] = {}
         self._retiring: list[tuple[float, list[tuple[str, Any]]]] = []
         self._by_topic: dict[str, Any] = {**self._pubs, cat.clock.topic: self._clock_pub}
+        # Vehicle topics every vehicle shares: one publisher each, made here with the bridge's
+        # (so the start gate has every consumer match them before t = 0) and kept for the run.
+        self._shared_topics = shared_topics(cat)
+        for kind, template in vehicle_templates(cat).items():
+            if template in self._shared_topics:
+                self._by_topic[template] = self._vehicle_publisher(kind, template)
+
+    def _vehicle_publisher(self, kind: str, topic: str) -> Any:
+        """A publisher of a vehicle stream ``kind`` (imu, axle_accelerometers, vehicle_state, odometry)."""
+        v = self.catalogue.vehicles
+        msg_type, qos = {"imu": (messages.Imu if v.imu.type == IMU_TYPE else messages.JointTrajectory, v.imu.qos),
+                         "axle_accelerometers": (messages.JointTrajectory, v.axle_accelerometers.qos),
+                         "vehicle_state": (messages.JointTrajectory, self.catalogue.ground_truth.vehicle_state.qos),
+                         "odometry": (messages.Odometry, v.odometry.qos)}[kind]
+        return self.create_publisher(msg_type, topic, profile(qos))
 
     def _vehicle_publishers(self, name: str) -> None:
+        """A queued vehicle's publishers on its own topics (a shared topic's exists already:
+        :mod:`vbi_ros.sensors.vehicle_streams`)."""
         if name in self._vehicle_pubs:
             return
-        v = self.catalogue.vehicles
-        gt = self.catalogue.ground_truth.vehicle_state
-        imu_type = messages.Imu if v.imu.type == IMU_TYPE else messages.JointTrajectory
         topics = self.outbox.add_vehicle(name)
-        pubs = self._vehicle_pubs[name] = {
-            "imu": self.create_publisher(imu_type, topics["imu"], profile(v.imu.qos)),
-            "axle_accelerometers": self.create_publisher(messages.JointTrajectory, topics["axle_accelerometers"],
-                                                         profile(v.axle_accelerometers.qos)),
-            "vehicle_state": self.create_publisher(messages.JointTrajectory, topics["vehicle_state"], profile(gt.qos)),
-            "odometry": self.create_publisher(messages.Odometry, topics["odometry"], profile(v.odometry.qos)),
-        }
-        for kind, pub in pubs.items():
-            self._by_topic[topics[kind]] = pub
+        pubs = self._vehicle_pubs[name] = {}
+        for kind, topic in topics.items():
+            if topic not in self._shared_topics:
+                pubs[kind] = self._by_topic[topic] = self._vehicle_publisher(kind, topic)
         tracker = getattr(self, "tracker", None)
-        if tracker is not None:
-            self._vehicle_epochs[name] = tracker.new_writers()
+        if tracker is not None:  # no new writers: the current barrier epoch covers the shared ones
+            self._vehicle_epochs[name] = tracker.new_writers() if pubs else tracker.epoch
 
     def _topic_publishers(self) -> dict[str, Any]:
         """Every stream publisher by topic: bridge, ground truth, /clock and the vehicles'."""
@@ -637,6 +647,8 @@ class BridgeSolver(Node):
         pubs = self._vehicle_pubs.pop(name, {})
         self._vehicle_epochs.pop(name, None)
         for t in topics.values():
+            if t in self._shared_topics:
+                continue  # other vehicles' messages go on it
             self.acks.forget(t)
             self._by_topic.pop(t, None)
         if pubs:

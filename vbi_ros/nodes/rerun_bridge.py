@@ -42,7 +42,8 @@ import subprocess
 import sys
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +65,7 @@ from vbi_ros.nodes.ros_support import declare_clock_epoch, declare_float, declar
 from vbi_ros.nodes.simclock import poll_sim_time
 from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.sensors.catalogue import load_catalogue
+from vbi_ros.sensors.vehicle_streams import message_vehicle, shared_topics
 from vbi_ros.simtime import stamp_to_t
 from vbi_ros.viz import rerun_log, ros_decode, scene
 from vbi_ros.viz.blueprint import build_blueprint
@@ -73,6 +75,8 @@ from vbi_ros.viz.scene import BeamResponse, SensorPoint, VehicleResponse
 NODE_NAME = "rerun_bridge"
 APPLICATION_ID = "vbi_ros"
 MODES = ("spawn", "serve", "file")
+MAX_UNLISTED = 1000
+"""Messages on shared vehicle topics held for vehicles not yet in the vehicle list, at most."""
 #: A vehicle whose state has not been updated for this long [s of sim time] is cleared.
 STALE_AFTER_S = 1.0
 #: Per-vehicle plots (the live stream has no DOF responses).
@@ -140,6 +144,8 @@ class RerunBridge(Node):
             raise ParameterError("parameters grpc_port/web_port: must be <= 65535")
         catalogue = load_catalogue(sensors or None)
         self.layout = TopicLayout(catalogue)
+        self._shared_topics = shared_topics(catalogue)
+        self._unlisted: dict[str, list[tuple[Callable[[_Vehicle, Any], None], Any]]] = {}
         self.scale = scale if scale > 0 else float(catalogue.ground_truth.markers.deflection_scale)
         self.output = Path(output).expanduser() if output else None
         self.rec = rr.RecordingStream(APPLICATION_ID)
@@ -169,6 +175,9 @@ class RerunBridge(Node):
         self._markers_sub = self.create_subscription(MarkerArray, gt.markers.topic, self._on_markers,
                                                      profile(gt.markers.qos))
         self.create_subscription(String, gt.vehicles_list.topic, self._on_vehicle, profile(gt.vehicles_list.qos))
+        for msg_type, topic, handler in self._vehicle_streams(""):
+            if topic in self._shared_topics:  # fixed topics: matched before t = 0, like the bridge's
+                self.create_subscription(msg_type, topic, partial(self._on_shared, handler), qos)
         # Logged from the executor (a one-shot wall timer), so the line also says the node spins.
         self._announce = wall_timer(self, 0.001, self._announce_streaming)
 
@@ -362,15 +371,33 @@ class RerunBridge(Node):
         vehicle = _Vehicle(info, key, rerun_log.vehicle_color(len(taken)))
         self._vehicles[info.name] = vehicle
         qos = profile("sensor_stream")
-        self.create_subscription(JointTrajectory, self.layout.vehicle_state(info.name),
-                                 lambda m: self._on_state(vehicle, m), qos)
-        if self.layout.catalogue.vehicles.imu.type == IMU_TYPE:
-            self.create_subscription(Imu, self.layout.vehicle_imu(info.name),
-                                     lambda m: self._on_vehicle_imu(vehicle, m), qos)
-        self.create_subscription(JointTrajectory, self.layout.vehicle_axles(info.name),
-                                 lambda m: self._on_axles(vehicle, m), qos)
+        for msg_type, topic, handler in self._vehicle_streams(info.name):
+            if topic not in self._shared_topics:
+                self.create_subscription(msg_type, topic, partial(handler, vehicle), qos)
+        for handler, held in self._unlisted.pop(info.name, []):
+            handler(vehicle, held)
         self.rec.send_blueprint(self._blueprint(), make_active=True, make_default=True)
         self._log.info(f"vehicle {info.name} ({info.model}, {info.n_wheels} axles): streaming")
+
+    def _vehicle_streams(self, name: str) -> list[tuple[type, str, Callable[[_Vehicle, Any], None]]]:
+        """(message type, topic, handler) of vehicle ``name``'s streams; a shared topic is the
+        same for every name (:mod:`vbi_ros.sensors.vehicle_streams`)."""
+        streams: list[tuple[type, str, Callable[[_Vehicle, Any], None]]] = [
+            (JointTrajectory, self.layout.vehicle_state(name), self._on_state),
+            (JointTrajectory, self.layout.vehicle_axles(name), self._on_axles)]
+        if self.layout.catalogue.vehicles.imu.type == IMU_TYPE:
+            streams.append((Imu, self.layout.vehicle_imu(name), self._on_vehicle_imu))
+        return streams
+
+    def _on_shared(self, handler: Callable[[_Vehicle, Any], None], msg: Any) -> None:
+        name = message_vehicle(msg)
+        vehicle = self._vehicles.get(name)
+        if vehicle is not None:
+            handler(vehicle, msg)
+        elif sum(len(p) for p in self._unlisted.values()) < MAX_UNLISTED:
+            # Its first samples may be taken before its vehicle_list entry (another topic):
+            # held until it is listed; bounded, so a stray frame id costs nothing for good.
+            self._unlisted.setdefault(name, []).append((handler, msg))
 
     def _vstyle(self, v: _Vehicle, sub: str, name: str) -> str:
         path = f"vehicles/{v.key}/{sub}"

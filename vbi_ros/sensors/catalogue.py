@@ -15,6 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from vbi_ros.errors import ScenarioError
 from vbi_ros.scenario.load import validation_error
+from vbi_ros.sensors.vehicle_streams import check_template
 
 QosName = Literal["sensor_stream", "clock", "latched", "diagnostics", "sensor_data"]
 PositiveRate = Annotated[float, Field(gt=0, le=100000, allow_inf_nan=False)]
@@ -139,9 +140,18 @@ class OdometryTopic(Topic):
 
 
 class VehicleSensors(_Strict):
+    """A vehicle's sensor topics: templates with ``{name}`` (a topic per vehicle) or without
+    (shared by every vehicle, told apart by frame id: :mod:`vbi_ros.sensors.vehicle_streams`)."""
+
     imu: VehicleImu
     axle_accelerometers: NoisyTopic
     odometry: OdometryTopic = OdometryTopic()
+
+    @model_validator(mode="after")
+    def _templates(self) -> VehicleSensors:
+        for spec in (self.imu, self.axle_accelerometers, self.odometry):
+            check_template(spec.topic)
+        return self
 
 
 class MarkerTopic(RatedTopic):
@@ -164,6 +174,11 @@ class GroundTruth(_Strict):
     wheel_liftoff: Topic = Topic(type="std_msgs/msg/String", topic="/ground_truth/wheel_liftoff", unit="s, N")
     """Wheel lift-off events of the live run (:mod:`vbi_ros.live.liftoff`): JSON ``lift``,
     ``land`` (start, duration, min_force) and one ``summary`` per vehicle."""
+
+    @model_validator(mode="after")
+    def _template(self) -> GroundTruth:
+        check_template(self.vehicle_state.topic)  # per vehicle or shared, as the sensors'
+        return self
 
 
 class TrafficTopics(_Strict):

@@ -34,8 +34,10 @@ import yaml
 
 from vbi_ros.bag.epoch import bag_epoch_ns
 from vbi_ros.bag.reader import BagReader, TopicInfo
+from vbi_ros.bag.vehicle_layout import catalogue_for_bag
 from vbi_ros.errors import VbiError
 from vbi_ros.sensors.catalogue import load_catalogue
+from vbi_ros.sensors.vehicle_streams import Stream, message_vehicle, shared_topics
 from vbi_ros.viz import ros_decode
 from vbi_ros.viz.ros_decode import IMU_TYPE, MARKERS_TYPE, STRING_TYPE, TRAJECTORY_TYPE, TopicLayout, VehicleInfo
 from vbi_ros.viz.scene import BeamResponse, FloatArray, SensorPoint, Series, VehicleResponse
@@ -147,9 +149,10 @@ def load(path: str | Path, *, sensors: str | Path | None = None, warn: Warn | No
 
     warn = warn or (lambda _text: None)
     bag = Path(path)
-    layout = TopicLayout(load_catalogue(sensors))
+    catalogue = load_catalogue(sensors)
     classes = _message_classes()
     with BagReader(bag) as reader:
+        layout = TopicLayout(catalogue_for_bag(reader, catalogue))
         topics = {t.name: t for t in reader.topics}
         scenario_yaml = _scenario_text(reader, warn)
         version = reader.metadata_records().get("vbi_ros", {}).get("vbi_ros_version", "")
@@ -197,7 +200,12 @@ def load(path: str | Path, *, sensors: str | Path | None = None, warn: Warn | No
                                      (layout.vehicle_axles(name), TRAJECTORY_TYPE)):
                 if topic in topics and topics[topic].type == type_name:
                     kinds[topic] = type_name
-        acc: dict[str, _Accumulator] = {topic: _Accumulator() for topic in kinds}
+        # Samples by (topic, vehicle): on a shared vehicle topic each message names its vehicle
+        # (vbi_ros.sensors.vehicle_streams); every other topic has one stream, vehicle "".
+        shared = shared_topics(layout.catalogue)
+        acc: dict[Stream, _Accumulator] = {(topic, ""): _Accumulator() for topic in kinds if topic not in shared}
+        for name in infos:
+            acc.update({(topic, name): _Accumulator() for topic in kinds if topic in shared})
         node_x: FloatArray | None = None
         n_messages = 0
         for m in reader.messages(list(kinds), warn=warn):
@@ -211,13 +219,16 @@ def load(path: str | Path, *, sensors: str | Path | None = None, warn: Warn | No
             if msg is None:
                 continue
             try:
+                target = acc.get((m.topic, message_vehicle(msg) if m.topic in shared else ""))
+                if target is None:
+                    continue  # a vehicle the vehicle list does not have
                 if kind == IMU_TYPE:
                     stamp, az, q = ros_decode.imu_sample(msg)
                     sample = (np.array([stamp - epoch], dtype=np.int64), np.array([[az, q]]))
-                    acc[m.topic].add(("accel_z", "pitch_rate"), *sample)
+                    target.add(("accel_z", "pitch_rate"), *sample)
                 else:
                     names, t_msg, v_msg = ros_decode.trajectory_arrays(msg)
-                    acc[m.topic].add(names, t_msg - epoch, v_msg)
+                    target.add(names, t_msg - epoch, v_msg)
             except (ValueError, TypeError, IndexError, KeyError, OverflowError):
                 undecodable[m.topic] = undecodable.get(m.topic, 0) + 1  # inconsistent content
                 continue
@@ -226,17 +237,20 @@ def load(path: str | Path, *, sensors: str | Path | None = None, warn: Warn | No
             warn(f"{bag}: {count} message(s) on {topic} could not be decoded; skipped")
         damaged = reader.damaged_chunks + len(undecodable)
 
-    beam, notes = _beam(bag, acc[layout.deflection], node_x, scen_length, scen_supports)
+    def stream(topic: str, name: str = "") -> Stream:
+        return (topic, name if topic in shared else "")
+
+    beam, notes = _beam(bag, acc[stream(layout.deflection)], node_x, scen_length, scen_supports)
     x_range = (float(beam.x[0]), float(beam.x[-1]))
     positions = layout.sensor_x(beam.length, x_start=float(beam.x[0]))
     series: list[Series] = []
     found: dict[str, float] = {}
     for topic, type_name, group, sid in bridge_rows:
-        t_ns, values = acc[topic].arrays()
+        t_ns, values = acc[stream(topic)].arrays()
         t = ros_decode.ns_to_s(t_ns)
         unit = SERIES_UNITS.get(group, "")
         channels = [(sid, values[:, 0])] if type_name == IMU_TYPE and sid else list(
-            zip(acc[topic].names, values.T))
+            zip(acc[stream(topic)].names, values.T))
         for cid, y in channels:
             if cid is None or t.size == 0:
                 continue
@@ -248,13 +262,13 @@ def load(path: str | Path, *, sensors: str | Path | None = None, warn: Warn | No
     vehicles: list[VehicleResponse] = []
     vehicle_series: list[tuple[Series, ...]] = []
     for name, info in infos.items():
-        vehicle = _vehicle(bag, info, acc[layout.vehicle_state(name)], x_range)
+        vehicle = _vehicle(bag, info, acc[stream(layout.vehicle_state(name), name)], x_range)
         if vehicle is None:
             warn(f"{bag}: vehicle {name!r} has no state samples; left out")
             continue
         vehicles.append(vehicle)
-        vehicle_series.append(tuple(_vehicle_series(info, acc.get(layout.vehicle_imu(name)),
-                                                    acc.get(layout.vehicle_axles(name)))))
+        vehicle_series.append(tuple(_vehicle_series(info, acc.get(stream(layout.vehicle_imu(name), name)),
+                                                    acc.get(stream(layout.vehicle_axles(name), name)))))
     notes.append("**Road profile:** not recorded in a bag; wheels are drawn on the deflected beam.")
     return BagScene(
         path=bag, beam=beam, vehicles=tuple(vehicles), series=tuple(series),

@@ -1,0 +1,133 @@
+"""Shared vehicle topics (``msgs_config/sensors_traffic.yaml``) from the user's side.
+
+The same E01 launch — recorder, live driveby algorithm and live Rerun bridge — runs once with
+the default catalogue (a topic per vehicle) and once with ``--sensors`` the traffic catalogue
+(all vehicles on four topics, told apart by frame id). Truth is the per-vehicle run, read with
+rosbags (not our reader) and Rerun's own reader: the shared run must carry, vehicle for vehicle,
+the very same samples, and every consumer — the bag converter without being told the
+catalogue, the offline and the live algorithm — must see the same data; the live Rerun
+bridge of the shared run streams each vehicle series whole, as its bag has it.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from vbi_ros.cli.main import main
+from vbi_ros.sensors.vehicle_streams import message_vehicle
+
+from conftest import REPO_ROOT, SCENARIOS
+
+E01 = SCENARIOS / "e01_example.yaml"
+TRAFFIC = REPO_ROOT / "msgs_config" / "sensors_traffic.yaml"
+VEHICLES = ("two_axle_car", "truck_2a3")
+SHARED = {"/vehicles/imu": "imu", "/vehicles/axle_acceleration": "axle_acceleration",
+          "/vehicles/odometry": "odometry", "/ground_truth/vehicles": "state"}
+OWN = {"/vehicles/{name}/imu": "imu", "/vehicles/{name}/axle_acceleration": "axle_acceleration",
+       "/vehicles/{name}/odometry": "odometry", "/ground_truth/vehicles/{name}": "state"}
+
+
+def launch(folder: Path, *extra: str) -> Path:
+    folder.mkdir()
+    args = [sys.executable, "-m", "vbi_ros.cli.main", "launch", str(E01), "--rtf", "0", "--duration", "3",
+            "--record", str(folder / "bag"), "--algorithm", "driveby",
+            "--algorithm-output", str(folder / "live.json"), "--rerun", str(folder / "live.rrd"),
+            "--timeout", "300", *extra]
+    done = subprocess.run(args, cwd=REPO_ROOT, capture_output=True, text=True, timeout=360)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    return folder
+
+
+def bag_streams(bag: Path, topics: dict[str, str]) -> dict[tuple[str, str], list[Any]]:
+    """(vehicle, kind) -> the decoded samples of every message, in log order, read with rosbags.
+    ``topics`` maps topics (``{name}`` templates of a topic per vehicle) to a kind."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    out: dict[tuple[str, str], list[Any]] = {}
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        for conn, _, raw in reader.messages(connections=reader.connections):
+            for template, kind in topics.items():
+                names = [n for n in VEHICLES if template.format(name=n) == conn.topic]
+                if not names:
+                    continue
+                msg: Any = reader.deserialize(raw, conn.msgtype)
+                vehicle = message_vehicle(msg) if "{name}" not in template else names[0]
+                stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+                if kind == "imu":
+                    value: Any = (msg.linear_acceleration.z, msg.angular_velocity.y)
+                elif kind == "odometry":
+                    value = (msg.pose.pose.position.x, msg.twist.twist.linear.x)
+                else:
+                    value = (tuple(msg.joint_names), [tuple(p.positions) for p in msg.points])
+                out.setdefault((vehicle, kind), []).append((stamp, value))
+    return out
+
+
+def rrd_series(rrd: Path) -> dict[str, list[Any]]:
+    """Entity path -> its Scalars values in time order, read with Rerun's own reader."""
+    from rerun.chunk import RrdReader
+
+    series: dict[str, list[tuple[int, Any]]] = {}
+    for chunk in RrdReader(str(rrd)).stream().to_chunks():
+        if chunk.is_static or not chunk.entity_path.startswith("/vehicles/"):
+            continue
+        batch = chunk.to_record_batch()
+        names = batch.schema.names
+        column = next((n for n in names if n.endswith("Scalars:scalars")), None)
+        if column is None or "sim_time" not in names:
+            continue
+        times = batch.column(names.index("sim_time")).cast("int64").to_pylist()
+        values = batch.column(names.index(column)).to_pylist()
+        series.setdefault(chunk.entity_path, []).extend(zip(times, values))
+    return {path: [v for _, v in sorted(rows, key=lambda r: r[0])] for path, rows in series.items()}
+
+
+@pytest.mark.slow
+def test_shared_vehicle_topics_carry_the_same_data_to_every_consumer(ros_domain_id: int, tmp_path: Path) -> None:
+    own = launch(tmp_path / "own")
+    shared = launch(tmp_path / "shared", "--sensors", str(TRAFFIC))
+
+    # The bag: four vehicle topics whatever the number of vehicles, each vehicle's samples as
+    # on its own topic in the per-vehicle run.
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([shared / "bag"]) as reader:
+        topics = {c.topic for c in reader.connections}
+    assert set(SHARED) <= topics
+    assert not any(t.startswith("/vehicles/") and t.count("/") > 2 for t in topics), sorted(topics)
+    expected, got = bag_streams(own / "bag", OWN), bag_streams(shared / "bag", SHARED)
+    assert set(expected) == {(v, k) for v in VEHICLES for k in SHARED.values()}
+    assert got == expected
+
+    # The bag converter finds the vehicles without --sensors (the run info names the topics).
+    rrds = []
+    for run in (own, shared):
+        rrds.append(run / "bag.rrd")
+        assert main(["rerun", str(run / "bag"), "-o", str(rrds[-1])]) == 0
+    from_bags = [rrd_series(r) for r in rrds]
+    assert any("/imu/accel_z" in p for p in from_bags[0]) and from_bags[1] == from_bags[0]
+
+    # The offline algorithm on the bag, and the live one, see the same samples.
+    for run in (own, shared):
+        assert main(["run-algorithm", "driveby", str(run / "bag"), "-o", str(run / "offline.json")]) == 0
+    results = [json.loads((run / name).read_text()) for name in ("offline.json", "live.json") for run in (own, shared)]
+    assert results[0]["results"] and results[1]["results"] == results[0]["results"]
+    assert results[2]["results"] and results[3]["results"] == results[2]["results"]
+    assert results[3]["samples_delivered"] == results[2]["samples_delivered"] > 0
+
+    # The live Rerun bridge subscribed to the shared topics before t = 0: each vehicle series
+    # it streamed is the whole series of the bag, from the first sample.
+    live = rrd_series(shared / "live.rrd")
+    common = sorted(set(live) & set(from_bags[1]))
+    for vehicle in VEHICLES:
+        for sub in ("imu/accel_z", "imu/pitch_rate", "contact_force/wheel1", "axle_acceleration/axle1"):
+            assert f"/vehicles/{vehicle}/{sub}" in common, (vehicle, sub, sorted(live))
+    for path in common:
+        assert live[path] == from_bags[1][path], path

@@ -1,0 +1,77 @@
+"""How a vehicle's messages are told apart: a topic of its own, or a shared topic and the frame id.
+
+A vehicle topic template of the catalogue (``vehicles.imu.topic``,
+``vehicles.axle_accelerometers.topic``, ``vehicles.odometry.topic`` and
+``ground_truth.vehicle_state.topic``) takes one of two forms:
+
+* **per vehicle**: it contains ``{name}`` once, and each vehicle gets its own topic
+  (``/vehicles/{name}/imu`` → ``/vehicles/car/imu``): easy to plot, but an endless
+  random-traffic run adds four topics per vehicle, and every DDS participant that sees them
+  keeps a few kB of state per topic name for the rest of its life;
+* **shared**: it has no placeholder (``/vehicles/imu``); every vehicle publishes on that one
+  topic and each message names its vehicle in the first token of a frame id: ``<vehicle>/imu``
+  (``sensor_msgs/Imu``), ``<vehicle>/axle_accelerometers`` and ``<vehicle>/vehicle_state``
+  (``trajectory_msgs/JointTrajectory``), and the child frame ``<vehicle>/front_axle``
+  (``nav_msgs/Odometry``, whose ``frame_id`` is ``road``). The topic set stays bounded however
+  many vehicles come and go (``msgs_config/sensors_traffic.yaml``).
+
+Vehicle names are ROS name tokens (``[A-Za-z][A-Za-z0-9_]*``), so they never contain ``/``.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # the catalogue's schema checks templates with this module
+    from vbi_ros.sensors.catalogue import Catalogue
+
+NAME_FIELD = "{name}"
+Stream = tuple[str, str]
+"""One vehicle's (or the bridge's) messages on a topic: ``(topic, vehicle)``; vehicle "" on a
+topic that carries a single stream (a bridge topic, or a vehicle's own)."""
+
+
+def is_shared(template: str) -> bool:
+    """Whether every vehicle publishes on this one topic (no ``{name}`` in the template)."""
+    return NAME_FIELD not in template
+
+
+def check_template(template: str) -> str:
+    """``template`` if it is a valid vehicle topic template; ValueError saying why otherwise."""
+    if template.count(NAME_FIELD) > 1:
+        raise ValueError(f"{template!r}: '{NAME_FIELD}' may appear once (a topic per vehicle) "
+                         "or not at all (one topic shared by every vehicle)")
+    rest = template.replace(NAME_FIELD, "")
+    if "{" in rest or "}" in rest:
+        raise ValueError(f"{template!r}: the only placeholder a vehicle topic takes is '{NAME_FIELD}'")
+    return template
+
+
+def vehicle_of_frame(frame_id: str) -> str:
+    """The vehicle a frame id belongs to: its first token (``car_1/imu`` → ``car_1``)."""
+    return frame_id.partition("/")[0]
+
+
+def message_vehicle(msg: Any) -> str:
+    """The vehicle of a decoded vehicle message: ``child_frame_id`` of an Odometry, else the
+    header's ``frame_id``."""
+    child = getattr(msg, "child_frame_id", None)
+    return vehicle_of_frame(str(child) if child is not None else str(msg.header.frame_id))
+
+
+def vehicle_templates(catalogue: Catalogue) -> dict[str, str]:
+    """The vehicle topic templates by kind: ``imu``, ``axle_accelerometers``,
+    ``vehicle_state``, ``odometry``; each with ``{name}`` or shared (see the module docstring)."""
+    v = catalogue.vehicles
+    return {"imu": v.imu.topic, "axle_accelerometers": v.axle_accelerometers.topic,
+            "vehicle_state": catalogue.ground_truth.vehicle_state.topic, "odometry": v.odometry.topic}
+
+
+def vehicle_topics(catalogue: Catalogue, name: str) -> dict[str, str]:
+    """A vehicle's topics by kind (see :func:`vehicle_templates`)."""
+    return {kind: template.format(name=name) for kind, template in vehicle_templates(catalogue).items()}
+
+
+def shared_topics(catalogue: Catalogue) -> set[str]:
+    """The vehicle topics every vehicle publishes on (templates without ``{name}``)."""
+    return {t for t in vehicle_templates(catalogue).values() if is_shared(t)}
