@@ -1,8 +1,12 @@
 """Soak: a long random-traffic run with a recorder — memory of every node, and nothing lost.
 
-``vbi-ros launch scenarios/e01_example.yaml --set traffic.mode=random --record BAG`` runs for
-``--minutes`` of sim time at ``--rtf`` (default 30 min at 1× real time: about 600 vehicles
-joining and leaving). Every ``--sample`` wall seconds the resident set size (``VmRSS`` of
+``vbi-ros launch scenarios/e01_example.yaml --set traffic.mode=random --record BAG --sensors
+msgs_config/sensors_traffic.yaml`` runs for ``--minutes`` of sim time at ``--rtf`` (default
+30 min at 1× real time: about 600 vehicles joining and leaving). The traffic catalogue puts
+every vehicle on the same four vehicle topics (:mod:`vbi_ros.sensors.vehicle_streams`), so the
+set of topics is bounded; ``--sensors msgs_config/sensors.yaml`` measures a topic per vehicle
+instead, where each DDS participant keeps a few kB per topic name it has seen (README, soak).
+Every ``--sample`` wall seconds the resident set size (``VmRSS`` of
 ``/proc/PID/status``) of each node process is read. At the end:
 
 * memory: per node, the RSS after warm-up (``--warmup`` s) and at the end, and the growth per
@@ -38,6 +42,7 @@ os.environ.setdefault("ROS_DOMAIN_ID", "202")
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("CI", "true")
 SCENARIO = REPO / "scenarios" / "e01_example.yaml"
+TRAFFIC_CATALOGUE = REPO / "msgs_config" / "sensors_traffic.yaml"
 SOLVER_TOPICS = ("/clock", "/bridge/", "/vehicles/", "/ground_truth/")
 
 
@@ -75,6 +80,7 @@ class Soak:
     recorded: int = -1
     dropped: int = -1
     vehicles: int = 0
+    topics: int = 0  #: topics in the bag
     log_tail: str = ""
 
     def growth(self, node: str, warmup_s: float) -> tuple[float, float, float]:
@@ -89,11 +95,13 @@ class Soak:
 
 
 def run_soak(minutes: float, rtf: float, sample_s: float, bag: Path, seed: int = 1,
-             flow: float = 600.0, extra: tuple[str, ...] = ()) -> Soak:
-    """Launch the random-traffic run with a recorder and sample every node's memory."""
+             flow: float = 600.0, extra: tuple[str, ...] = (), sensors: Path = TRAFFIC_CATALOGUE) -> Soak:
+    """Launch the random-traffic run with a recorder (topic catalogue ``sensors``) and sample
+    every node's memory."""
     duration = minutes * 60.0
     args = [sys.executable, "-m", "vbi_ros.cli.main", "launch", str(SCENARIO), "--rtf", str(rtf),
             "--duration", str(duration), "--record", str(bag), "--timeout", str(duration / max(rtf, 0.05) + 600),
+            "--sensors", str(sensors),
             "--set", "traffic.mode=random", "--set", f"traffic.seed={seed}",
             "--set", f"traffic.traffic_duration={duration}",
             "--set", f"traffic.flow_left_to_right={flow}", "--set", f"traffic.flow_right_to_left={flow}",
@@ -120,13 +128,13 @@ def run_soak(minutes: float, rtf: float, sample_s: float, bag: Path, seed: int =
     soak.status = proc.returncode
     soak.log_tail = log.read_text(errors="replace")[-3000:]
     if soak.status == 0:
-        soak.published, soak.recorded, soak.dropped, soak.vehicles = bag_counts(bag)
+        soak.published, soak.recorded, soak.dropped, soak.vehicles, soak.topics = bag_counts(bag)
     return soak
 
 
-def bag_counts(bag: Path) -> tuple[int, int, int, int]:
+def bag_counts(bag: Path) -> tuple[int, int, int, int, int]:
     """(solver's messages_published, solver-topic messages in the bag, recorder's dropped
-    count, vehicles that joined), read with rosbags."""
+    count, vehicles that joined, topics in the bag), read with rosbags."""
     import yaml
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
@@ -145,7 +153,7 @@ def bag_counts(bag: Path) -> tuple[int, int, int, int]:
     recorded = sum(n for t, n in counts.items() if t.startswith(SOLVER_TOPICS))
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     dropped = int(meta["custom_data"].get("vbi_ros.messages_dropped", "-1"))
-    return published, recorded, dropped, vehicles
+    return published, recorded, dropped, vehicles, len(counts)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -154,13 +162,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rtf", type=float, default=1.0, help="real-time factor (default 1)")
     parser.add_argument("--sample", type=float, default=10.0, help="wall s between RSS samples")
     parser.add_argument("--warmup", type=float, default=180.0, help="wall s of warm-up (default 180)")
+    parser.add_argument("--sensors", type=Path, default=TRAFFIC_CATALOGUE,
+                        help="topic catalogue (default msgs_config/sensors_traffic.yaml)")
     parser.add_argument("--json", help="also write the figures here")
     args = parser.parse_args(argv)
     cal = calibration()
     with tempfile.TemporaryDirectory(prefix="vbi_soak_") as tmp:
-        soak = run_soak(args.minutes, args.rtf, args.sample, Path(tmp) / "bag")
+        soak = run_soak(args.minutes, args.rtf, args.sample, Path(tmp) / "bag", sensors=args.sensors)
     print(f"soak: {args.minutes:g} min of sim time at rtf {args.rtf:g}, {soak.wall_s:.0f} s wall, "
-          f"launch status {soak.status}, {soak.vehicles} vehicles joined")
+          f"launch status {soak.status}, {soak.vehicles} vehicles joined, catalogue {args.sensors.name}")
     print(f"calibration (same run): pure-Python 1e7 additions {cal['python_loop_1e7_s']:.2f} s, "
           f"numpy 400x400 matmul x20 {cal['numpy_matmul_400x20_s']:.3f} s")
     ok = soak.status == 0
@@ -174,11 +184,11 @@ def main(argv: list[str] | None = None) -> int:
         figures[node] = {"rss_after_warmup_mb": first, "rss_end_mb": last, "growth_pct_per_10min": growth}
     lost = soak.published - soak.recorded
     print(f"messages: solver published {soak.published}, bag holds {soak.recorded} on its topics "
-          f"(lost {lost}), recorder dropped {soak.dropped}  target: 0 lost, 0 dropped")
+          f"(lost {lost}), recorder dropped {soak.dropped}, {soak.topics} topics  target: 0 lost, 0 dropped")
     ok = ok and lost == 0 and soak.dropped == 0
     figures.update(published=soak.published, recorded=soak.recorded, dropped=soak.dropped,
-                   vehicles=soak.vehicles, samples={node: [[round(t, 1), round(mb, 2)] for t, mb in pts]
-                                                    for node, pts in soak.samples.items()})
+                   vehicles=soak.vehicles, topics=soak.topics,
+                   samples={node: [[round(t, 1), round(mb, 2)] for t, mb in pts] for node, pts in soak.samples.items()})
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=1))
     if not ok:

@@ -215,6 +215,22 @@ def test_graph_with_recorder_rerun_and_overrides(tmp_path: Path,
         "mode": "spawn", **epoch}
 
 
+def test_sensors_reach_every_node_that_reads_a_catalogue(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    traffic = REPO / "msgs_config" / "sensors_traffic.yaml"
+    graph = graph_for_scenario(E01, record_bag=tmp_path / "bag", rerun="out.rrd", algorithm="driveby",
+                               sensors=os.path.relpath(traffic))
+    got = {name: graph.node(name).parameters.get("sensors") for name in graph.names}
+    assert got == {"recorder": None, "rerun_bridge": str(traffic), "algorithm_runner": str(traffic),
+                   "traffic": str(traffic), "bridge_solver": str(traffic)}
+    assert "sensors" not in graph_for_scenario(E01).node("bridge_solver").parameters  # each node's default
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(traffic.read_text().replace("topic: /vehicles/imu ", "topic: /vehicles/{id}/imu "))
+    for path, message in ((tmp_path / "none.yaml", "no such sensor catalogue"), (bad, "only placeholder")):
+        assert cli_main(["launch", str(E01), "--sensors", str(path), "--dry-run"]) == 2
+        err = capsys.readouterr().err
+        assert message in err and len(err.strip().splitlines()) == 1, err
+
+
 @pytest.mark.slow
 def test_random_traffic_waits_for_the_vehicles_sent_before_t0() -> None:
     """Random traffic: the solver waits for the vehicles the traffic node sends at t = 0 (those

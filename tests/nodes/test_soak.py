@@ -28,6 +28,7 @@ def test_three_minutes_of_random_traffic_lose_nothing(ros_domain_id: int, tmp_pa
     assert soak.vehicles >= 30  # vehicles joined and left while it ran
     assert soak.published > 100_000 and soak.recorded == soak.published, (soak.published, soak.recorded)
     assert soak.dropped == 0
+    assert soak.topics < 30  # the traffic catalogue's shared vehicle topics: bounded, whatever the traffic
     assert set(soak.samples) == {"bridge_solver", "traffic", "recorder"}
     for node, samples in soak.samples.items():
         after = [mb for t, mb in samples if t >= 60.0]

@@ -132,6 +132,30 @@ def _check_vehicle_names(loaded: object) -> None:
                                 "topic names in the node graph)")
 
 
+LONG_TRAFFIC_S = 600.0
+"""Sim seconds of random traffic beyond which a topic per vehicle is worth a note."""
+
+
+def _note_topic_growth(graph: GraphSpec, duration: float | None) -> None:
+    """Random traffic for long with a topic per vehicle: say once that each vehicle adds four
+    topics for good, and which catalogue keeps the topic set (and memory) flat."""
+    from vbi_ros.launch.graph import BRIDGE_SOLVER, TRAFFIC
+    from vbi_ros.sensors.catalogue import load_catalogue
+    from vbi_ros.sensors.vehicle_streams import shared_topics
+
+    names = graph.names
+    if TRAFFIC not in names or graph.node(TRAFFIC).parameters.get("mode") != "random":
+        return
+    if duration is not None and duration <= LONG_TRAFFIC_S:
+        return
+    sensors = graph.node(BRIDGE_SOLVER).parameters.get("sensors") if BRIDGE_SOLVER in names else None
+    if shared_topics(load_catalogue(str(sensors) if sensors else None)):
+        return
+    print("[launch] note: random traffic with a topic per vehicle (four new topics each, which every node "
+          "keeps a few kB of until it exits); --sensors msgs_config/sensors_traffic.yaml shares them "
+          "among all vehicles and keeps memory flat", file=sys.stderr)
+
+
 def _campaign_graph(args: argparse.Namespace) -> GraphSpec:
     """The graph of a campaign file; the options a campaign stream does not take are refused."""
     from vbi_ros.launch.graph import graph_for_campaign
@@ -195,6 +219,7 @@ def run(args: argparse.Namespace) -> int:
 
         check_output(Path(args.record).expanduser().resolve(), WriterOptions())
     _check_modules([spec.module for spec in graph.nodes])
+    _note_topic_growth(graph, args.duration)
     if graph.execution is Execution.SINGLE_PROCESS:
         from vbi_ros.launch.single_process import run_single_process
 
