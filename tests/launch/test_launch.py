@@ -251,6 +251,12 @@ def test_random_traffic_waits_for_the_vehicles_sent_before_t0() -> None:
         assert want < len(starts)
     chosen = graph_for_scenario(E01, extra=["traffic.mode=random", "bridge_solver.wait_for_vehicles=3"])
     assert chosen.node("bridge_solver").parameters["wait_for_vehicles"] == 3
+    # With --duration, the arrivals end with the run (the solver refuses later starts), unless set.
+    assert graph_for_scenario(E01, duration=40.0, extra=["traffic.mode=random"]).node(
+        "traffic").parameters["traffic_duration"] == 40.0
+    assert graph_for_scenario(E01, duration=40.0, extra=["traffic.mode=random", "traffic.traffic_duration=20"]).node(
+        "traffic").parameters["traffic_duration"] == 20
+    assert "traffic_duration" not in graph_for_scenario(E01, duration=40.0).node("traffic").parameters
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [

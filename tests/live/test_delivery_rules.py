@@ -192,6 +192,19 @@ def test_a_joining_vehicle_waits_for_the_nodes_that_follow_vehicles() -> None:
     assert "barrier for v2" in gate.join_blockers("v2", vehicles, obs, epoch=5)[0]
     obs["/bwim"] = _obs(topics=frozenset({"/vehicles/v1/imu", "/vehicles/v2/imu"}), barrier_epoch=5)
     assert gate.join_blockers("v2", vehicles, obs, epoch=5) == []
+    # The first vehicle has no other to tell who follows vehicles: a node already subscribed to
+    # its topic (it found it in the graph) follows it, and is waited for until it is matched.
+    first = {"v1": vehicles["v1"]}
+    obs = {"/bwim": _obs(topics=frozenset({"/vehicles/v1/imu"}), unmatched=frozenset({"/vehicles/v1/imu"}),
+                         barrier_epoch=5), "/accel_only": accel}
+    assert gate.join_blockers("v1", first, obs, epoch=5) == ["/bwim: /vehicles/v1/imu not matched yet"]
+    obs["/bwim"] = _obs(topics=frozenset({"/vehicles/v1/imu"}), barrier_epoch=5)
+    assert gate.join_blockers("v1", first, obs, epoch=5) == []
+    # Shared vehicle topics (one topic, every vehicle): the node on it follows each new vehicle.
+    shared = {"v1": {"imu": "/vehicles/imu"}, "v2": {"imu": "/vehicles/imu"}}
+    obs["/bwim"] = _obs(topics=frozenset({"/vehicles/imu"}), barrier_epoch=4)
+    assert "barrier for v2" in gate.join_blockers("v2", shared, obs, epoch=5)[0]
+    assert gate.join_blockers("v2", shared, obs, epoch=4) == []
 
 
 # -- clock epoch ------------------------------------------------------------------------------

@@ -6,7 +6,7 @@ the default catalogue (a topic per vehicle) and once with ``--sensors`` the traf
 rosbags (not our reader) and Rerun's own reader: the shared run must carry, vehicle for vehicle,
 the very same samples, and every consumer — the bag converter without being told the
 catalogue, the offline and the live algorithm — must see the same data; the live Rerun
-bridge of the shared run streams each vehicle series whole, as its bag has it.
+bridge streams each vehicle series whole, as the bag has it, in both runs.
 """
 
 from __future__ import annotations
@@ -122,12 +122,14 @@ def test_shared_vehicle_topics_carry_the_same_data_to_every_consumer(ros_domain_
     assert results[2]["results"] and results[3]["results"] == results[2]["results"]
     assert results[3]["samples_delivered"] == results[2]["samples_delivered"] > 0
 
-    # The live Rerun bridge subscribed to the shared topics before t = 0: each vehicle series
+    # The live Rerun bridge (shared topics subscribed before t = 0; a vehicle's own topics as
+    # soon as they appear in the graph, its first samples held until then): each vehicle series
     # it streamed is the whole series of the bag, from the first sample.
-    live = rrd_series(shared / "live.rrd")
-    common = sorted(set(live) & set(from_bags[1]))
-    for vehicle in VEHICLES:
-        for sub in ("imu/accel_z", "imu/pitch_rate", "contact_force/wheel1", "axle_acceleration/axle1"):
-            assert f"/vehicles/{vehicle}/{sub}" in common, (vehicle, sub, sorted(live))
-    for path in common:
-        assert live[path] == from_bags[1][path], path
+    for run, bag_series in zip((own, shared), from_bags):
+        live = rrd_series(run / "live.rrd")
+        common = sorted(set(live) & set(bag_series))
+        for vehicle in VEHICLES:
+            for sub in ("imu/accel_z", "imu/pitch_rate", "contact_force/wheel1", "axle_acceleration/axle1"):
+                assert f"/vehicles/{vehicle}/{sub}" in common, (run.name, vehicle, sub, sorted(live))
+        for path in common:
+            assert live[path] == bag_series[path], (run.name, path, len(live[path]), len(bag_series[path]))

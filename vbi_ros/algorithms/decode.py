@@ -11,7 +11,6 @@ are duck-typed, so rclpy classes and any object with the same fields work.
 from __future__ import annotations
 
 import json
-import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 from enum import Enum
@@ -24,7 +23,7 @@ from vbi_ros.algorithms.base import Requirement, VehicleGroup, vehicle_group
 from vbi_ros.sensors.axle_detectors import AxleDetection, AxleEvent
 from vbi_ros.sensors.catalogue import Catalogue
 from vbi_ros.sensors.stream import Samples
-from vbi_ros.sensors.vehicle_streams import is_shared, message_vehicle
+from vbi_ros.sensors.vehicle_streams import message_vehicle, template_regex
 
 FloatArray = NDArray[np.float64]
 
@@ -65,14 +64,6 @@ def _stamp(msg: Any) -> int:
     return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
 
-def _template_regex(template: str) -> re.Pattern[str]:
-    """Matches the topics of ``template``: group ``name`` is the vehicle's, empty on a shared topic."""
-    if is_shared(template):
-        return re.compile("^" + re.escape(template) + "(?P<name>)$")
-    head, _, tail = template.partition("{name}")
-    return re.compile("^" + re.escape(head) + r"(?P<name>[^/]+)" + re.escape(tail) + "$")
-
-
 class MessageDecoder:
     """Routes topics of ``catalogue`` and decodes their messages."""
 
@@ -94,9 +85,9 @@ class MessageDecoder:
         self._static[catalogue.ground_truth.axle_detections.topic] = TopicRoute(TopicKind.AXLE_TRUTH)
         self._static[catalogue.ground_truth.vehicles_list.topic] = TopicRoute(TopicKind.VEHICLE_LIST)
         v = catalogue.vehicles
-        self._vehicle = [(_template_regex(v.imu.topic), TopicKind.VEHICLE_IMU),
-                         (_template_regex(v.axle_accelerometers.topic), TopicKind.VEHICLE_AXLES),
-                         (_template_regex(v.odometry.topic), TopicKind.VEHICLE_ODOMETRY)]
+        self._vehicle = [(template_regex(v.imu.topic), TopicKind.VEHICLE_IMU),
+                         (template_regex(v.axle_accelerometers.topic), TopicKind.VEHICLE_AXLES),
+                         (template_regex(v.odometry.topic), TopicKind.VEHICLE_ODOMETRY)]
 
     def route(self, topic: str) -> TopicRoute | None:
         """How to decode ``topic``; None for topics algorithms do not see."""
@@ -145,7 +136,7 @@ class MessageDecoder:
             r = Requirement(req)
             wanted = self.requirement_topics(r)
             if any("{name}" in w for w in wanted):
-                rx = [_template_regex(w) for w in wanted]
+                rx = [template_regex(w) for w in wanted]
                 ok = any(x.match(t) for x in rx for t in present)
             else:
                 ok = any(w in present for w in wanted)

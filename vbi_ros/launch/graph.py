@@ -455,6 +455,10 @@ def graph_for_scenario(
     # wait for ever for vehicles that never come).
     overridden = {parse_override(text)[:2] for text in extra}
     traffic = graph.node(TRAFFIC).parameters
+    if traffic.get("mode") == "random" and duration is not None and (TRAFFIC, "traffic_duration") not in overridden:
+        # Arrivals within the run: the solver refuses a vehicle that would start after its end.
+        graph = graph.with_parameter(TRAFFIC, "traffic_duration", float(duration))
+        traffic = graph.node(TRAFFIC).parameters
     if traffic.get("mode") == "random" and (BRIDGE_SOLVER, "wait_for_vehicles") not in overridden:
         from vbi_ros.scenario import load_scenario
         from vbi_ros.traffic.defaults import RandomTrafficParameters, sent_before_start

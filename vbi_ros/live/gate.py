@@ -21,8 +21,8 @@ client. Each batch of new writers (a vehicle's topics) starts a new barrier *epo
 
 and every other node already subscribed has answered a barrier too. :meth:`StartGate.join_blockers`
 holds a vehicle's first samples until each waited-for node that follows vehicles (subscribes to
-that kind of topic of another vehicle, or to everything) subscribes to the new vehicle's topic
-of that kind and has answered a barrier of the vehicle's epoch.
+that kind of topic of another vehicle or of this one, or to everything) subscribes to the new
+vehicle's topic of that kind, is matched on it and has answered a barrier of the vehicle's epoch.
 """
 
 from __future__ import annotations
@@ -118,7 +118,7 @@ class StartGate:
             if obs is None or not obs.present:
                 continue
             for kind, topic in own.items():
-                follows = obs.subscribes_all or any(
+                follows = obs.subscribes_all or topic in obs.topics or any(
                     other != vehicle and t.get(kind) in obs.topics for other, t in vehicle_topics.items())
                 if not follows:
                     continue

@@ -65,7 +65,7 @@ from vbi_ros.nodes.ros_support import declare_clock_epoch, declare_float, declar
 from vbi_ros.nodes.simclock import poll_sim_time
 from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.sensors.catalogue import load_catalogue
-from vbi_ros.sensors.vehicle_streams import message_vehicle, shared_topics
+from vbi_ros.sensors.vehicle_streams import is_shared, message_vehicle, shared_topics, template_regex
 from vbi_ros.simtime import stamp_to_t
 from vbi_ros.viz import rerun_log, ros_decode, scene
 from vbi_ros.viz.blueprint import build_blueprint
@@ -76,7 +76,9 @@ NODE_NAME = "rerun_bridge"
 APPLICATION_ID = "vbi_ros"
 MODES = ("spawn", "serve", "file")
 MAX_UNLISTED = 1000
-"""Messages on shared vehicle topics held for vehicles not yet in the vehicle list, at most."""
+"""Vehicle messages held for vehicles not yet in the vehicle list, at most."""
+GRAPH_PERIOD_S = 0.25
+"""Wall seconds between looks at the ROS graph for new vehicles' topics."""
 #: A vehicle whose state has not been updated for this long [s of sim time] is cleared.
 STALE_AFTER_S = 1.0
 #: Per-vehicle plots (the live stream has no DOF responses).
@@ -145,7 +147,11 @@ class RerunBridge(Node):
         catalogue = load_catalogue(sensors or None)
         self.layout = TopicLayout(catalogue)
         self._shared_topics = shared_topics(catalogue)
+        self._vehicle_subs: set[str] = set()  # vehicle topics subscribed to
         self._unlisted: dict[str, list[tuple[Callable[[_Vehicle, Any], None], Any]]] = {}
+        self._vehicle_patterns = [template_regex(t) for t in (catalogue.ground_truth.vehicle_state.topic,
+                                                              catalogue.vehicles.axle_accelerometers.topic,
+                                                              catalogue.vehicles.imu.topic) if not is_shared(t)]
         self.scale = scale if scale > 0 else float(catalogue.ground_truth.markers.deflection_scale)
         self.output = Path(output).expanduser() if output else None
         self.rec = rr.RecordingStream(APPLICATION_ID)
@@ -175,9 +181,10 @@ class RerunBridge(Node):
         self._markers_sub = self.create_subscription(MarkerArray, gt.markers.topic, self._on_markers,
                                                      profile(gt.markers.qos))
         self.create_subscription(String, gt.vehicles_list.topic, self._on_vehicle, profile(gt.vehicles_list.qos))
-        for msg_type, topic, handler in self._vehicle_streams(""):
-            if topic in self._shared_topics:  # fixed topics: matched before t = 0, like the bridge's
-                self.create_subscription(msg_type, topic, partial(self._on_shared, handler), qos)
+        self._follow("")  # the shared vehicle topics: matched before t = 0, like the bridge's
+        # A vehicle's own topics appear when it is queued, before it joins: followed from the
+        # graph, so that its first samples (held until its followers subscribe) are not missed.
+        wall_timer(self, GRAPH_PERIOD_S, self._discover)
         # Logged from the executor (a one-shot wall timer), so the line also says the node spins.
         self._announce = wall_timer(self, 0.001, self._announce_streaming)
 
@@ -370,10 +377,7 @@ class RerunBridge(Node):
         key = scene.unique_keys([*taken, info.name], "vehicle")[-1]
         vehicle = _Vehicle(info, key, rerun_log.vehicle_color(len(taken)))
         self._vehicles[info.name] = vehicle
-        qos = profile("sensor_stream")
-        for msg_type, topic, handler in self._vehicle_streams(info.name):
-            if topic not in self._shared_topics:
-                self.create_subscription(msg_type, topic, partial(handler, vehicle), qos)
+        self._follow(info.name)
         for handler, held in self._unlisted.pop(info.name, []):
             handler(vehicle, held)
         self.rec.send_blueprint(self._blueprint(), make_active=True, make_default=True)
@@ -389,8 +393,31 @@ class RerunBridge(Node):
             streams.append((Imu, self.layout.vehicle_imu(name), self._on_vehicle_imu))
         return streams
 
-    def _on_shared(self, handler: Callable[[_Vehicle, Any], None], msg: Any) -> None:
-        name = message_vehicle(msg)
+    def _follow(self, name: str) -> None:
+        """Subscribe to vehicle ``name``'s topics (name "": the shared ones) not subscribed yet."""
+        qos = profile("sensor_stream")
+        for msg_type, topic, handler in self._vehicle_streams(name):
+            shared = topic in self._shared_topics
+            if topic in self._vehicle_subs or (not name and not shared):
+                continue
+            self._vehicle_subs.add(topic)
+            self.create_subscription(msg_type, topic, partial(self._route, "" if shared else name, handler), qos)
+
+    def _discover(self) -> None:
+        """Follow the vehicles whose own topics have appeared in the graph."""
+        for topic, _types in self.get_topic_names_and_types():
+            if topic in self._vehicle_subs:
+                continue
+            for pattern in self._vehicle_patterns:
+                found = pattern.match(topic)
+                if found:
+                    self._follow(found.group("name"))
+                    break
+
+    def _route(self, name: str, handler: Callable[[_Vehicle, Any], None], msg: Any) -> None:
+        """A vehicle message to ``handler`` with its vehicle: ``name``, or on a shared topic the
+        one its frame id names."""
+        name = name or message_vehicle(msg)
         vehicle = self._vehicles.get(name)
         if vehicle is not None:
             handler(vehicle, msg)

@@ -20,6 +20,7 @@ Vehicle names are ROS name tokens (``[A-Za-z][A-Za-z0-9_]*``), so they never con
 
 from __future__ import annotations
 
+import re
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # the catalogue's schema checks templates with this module
@@ -45,6 +46,15 @@ def check_template(template: str) -> str:
     if "{" in rest or "}" in rest:
         raise ValueError(f"{template!r}: the only placeholder a vehicle topic takes is '{NAME_FIELD}'")
     return template
+
+
+def template_regex(template: str) -> re.Pattern[str]:
+    """Matches the topics of a vehicle topic template; group ``name`` is the vehicle's (empty
+    on a shared topic)."""
+    if is_shared(template):
+        return re.compile("^" + re.escape(template) + "(?P<name>)$")
+    head, _, tail = template.partition(NAME_FIELD)
+    return re.compile("^" + re.escape(head) + r"(?P<name>[^/]+)" + re.escape(tail) + "$")
 
 
 def vehicle_of_frame(frame_id: str) -> str:
