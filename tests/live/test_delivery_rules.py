@@ -200,7 +200,8 @@ def test_a_joining_vehicle_waits_for_the_nodes_that_follow_vehicles() -> None:
     assert gate.join_blockers("v1", first, obs, epoch=5) == ["/bwim: /vehicles/v1/imu not matched yet"]
     obs["/bwim"] = _obs(topics=frozenset({"/vehicles/v1/imu"}), barrier_epoch=5)
     assert gate.join_blockers("v1", first, obs, epoch=5) == []
-    # Shared vehicle topics (one topic, every vehicle): the node on it follows each new vehicle.
+    # Shared vehicle topics (one topic, every vehicle): the node on it follows each new vehicle
+    # (through either clause; a guard that sharing a topic keeps the barrier wait).
     shared = {"v1": {"imu": "/vehicles/imu"}, "v2": {"imu": "/vehicles/imu"}}
     obs["/bwim"] = _obs(topics=frozenset({"/vehicles/imu"}), barrier_epoch=4)
     assert "barrier for v2" in gate.join_blockers("v2", shared, obs, epoch=5)[0]

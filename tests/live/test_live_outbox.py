@@ -230,3 +230,64 @@ def test_a_vehicle_topic_template_takes_name_once_or_not_at_all(tmp_path: Path) 
         path.write_text(text.replace("topic: /vehicles/imu ", f"topic: {bad} "), encoding="utf-8")
         with pytest.raises(ScenarioError, match=re.escape(why)):
             load_catalogue(path)
+
+
+def test_the_offline_bag_writer_names_each_vehicle_on_shared_topics(tmp_path: Path) -> None:
+    """The offline writer (StreamBagSink) with the traffic catalogue: read back with rosbags,
+    each vehicle's Imu and Odometry messages carry its own frame ids, and its samples are those
+    the default catalogue writes on its own topics."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    from vbi_ros.algorithms.bagio import StreamBagSink
+    from vbi_ros.algorithms.runner import stream_event
+
+    config = build_config(load_scenario(E01))
+    read: dict[str, dict[tuple[str, str], list[Any]]] = {}
+    for label, cat in (("own", load_catalogue(None)), ("shared", load_catalogue(TRAFFIC))):
+        sink = StreamBagSink(tmp_path / label, cat)
+        stream_event(LiveEvent(config, cat, noise=True, seed=3), [sink], 3.0)
+        sink.close()
+        out: dict[tuple[str, str], list[Any]] = defaultdict(list)
+        with AnyReader([tmp_path / label], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+            conns = [c for c in reader.connections if c.topic.startswith("/vehicles/")]
+            for conn, _, raw in reader.messages(connections=conns):
+                msg = reader.deserialize(raw, conn.msgtype)
+                kind = conn.msgtype.rsplit("/", 1)[-1]
+                if kind == "Imu":
+                    value = (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.linear_acceleration.z)
+                elif kind == "Odometry":
+                    value = (msg.header.stamp.sec, msg.header.stamp.nanosec, msg.pose.pose.position.x)
+                else:
+                    value = (msg.header.stamp.sec, msg.header.stamp.nanosec, len(msg.points))
+                out[(message_vehicle(msg), kind)].append(value)
+        read[label] = dict(out)
+    assert {v for v, _ in read["own"]} == {"two_axle_car", "truck_2a3"}
+    assert {k for _, k in read["own"]} == {"Imu", "Odometry", "JointTrajectory"}
+    assert read["shared"] == read["own"]
+
+
+@pytest.mark.parametrize(("frame", "child", "vehicle"), [
+    ("car_1/imu", None, "car_1"), ("truck/vehicle_state", None, "truck"), ("road", "car_2/front_axle", "car_2"),
+    ("", None, ""), ("base_link", None, ""), ("car_1/camera", None, ""), ("/imu", None, ""), ("road", "", "")])
+def test_a_frame_id_names_a_vehicle_only_in_the_vehicle_streams_form(frame: str, child: str | None,
+                                                                    vehicle: str) -> None:
+    from types import SimpleNamespace
+
+    msg = SimpleNamespace(header=SimpleNamespace(frame_id=frame))
+    if child is not None:
+        msg.child_frame_id = child
+    assert message_vehicle(msg) == vehicle
+
+
+def test_a_shared_vehicle_topic_must_be_a_topic_of_its_own(tmp_path: Path) -> None:
+    text = TRAFFIC.read_text(encoding="utf-8")
+    cases = (("topic: /vehicles/odometry ", "topic: /vehicles/imu ", "also vehicles.imu's"),
+             ("topic: /vehicles/imu ", "topic: /bridge/strain ", "another topic of the catalogue"),
+             ("topic: /vehicles/axle_acceleration ", "topic: /vehicles/{name} ", "looks like a vehicle's topic"))
+    for old, new, why in cases:
+        path = tmp_path / "cat.yaml"
+        path.write_text(text.replace(old, new, 1), encoding="utf-8")
+        with pytest.raises(ScenarioError, match=re.escape(why)) as info:
+            load_catalogue(path)
+        assert "\n" not in str(info.value)

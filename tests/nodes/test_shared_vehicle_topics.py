@@ -133,3 +133,50 @@ def test_shared_vehicle_topics_carry_the_same_data_to_every_consumer(ros_domain_
                 assert f"/vehicles/{vehicle}/{sub}" in common, (run.name, vehicle, sub, sorted(live))
         for path in common:
             assert live[path] == bag_series[path], (run.name, path, len(live[path]), len(bag_series[path]))
+
+
+SHALLOW = """
+import rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import Imu
+
+rclpy.init()
+node = Node("shallow")
+node.create_subscription(Imu, "/vehicles/imu", lambda m: None, 2)
+print("subscribed", flush=True)
+try:
+    rclpy.spin(node)
+except BaseException:
+    pass
+"""
+
+
+@pytest.mark.slow
+def test_a_reader_of_a_shared_topic_is_warned_when_a_step_outgrows_a_plain_queue(
+        ros_domain_id: int, tmp_path: Path) -> None:
+    """Six cars at once put twelve Imu messages in each 10 ms step of /vehicles/imu, more than
+    the depth 10 of a plain subscriber, and a step goes out whole: bridge_solver names the
+    reader and says what to do (DDS does not tell it the reader's depth)."""
+    import yaml
+
+    scenario = yaml.safe_load(E01.read_text(encoding="utf-8"))
+    scenario["profile"]["path"] = str(SCENARIOS / scenario["profile"]["path"])  # the copy lives elsewhere
+    car = next(v for v in scenario["vehicles"] if v["name"] == "two_axle_car")
+    scenario["vehicles"] = [{**car, "name": f"car_{i}", "motion": {**car["motion"], "start_x": 26.0 + 3 * i}}
+                            for i in range(6)]
+    six = tmp_path / "six_cars.yaml"
+    six.write_text(yaml.safe_dump(scenario), encoding="utf-8")
+    reader = subprocess.Popen([sys.executable, "-c", SHALLOW], cwd=REPO_ROOT, stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        assert reader.stdout is not None and reader.stdout.readline().strip() == "subscribed"
+        args = [sys.executable, "-m", "vbi_ros.cli.main", "launch", str(six), "--rtf", "0", "--duration", "1",
+                "--sensors", str(TRAFFIC), "--wait-for", "shallow", "--timeout", "200"]
+        done = subprocess.run(args, cwd=REPO_ROOT, capture_output=True, text=True, timeout=260)
+    finally:
+        reader.terminate()
+        reader.wait(timeout=30)
+    log = done.stdout + done.stderr
+    assert done.returncode == 0, log[-3000:]
+    warned = [line for line in log.splitlines() if "/shallow reads /vehicles/imu" in line]
+    assert len(warned) == 1 and "carries 12 messages" in warned[0] and "deeper" in warned[0], log[-3000:]

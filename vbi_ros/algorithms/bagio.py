@@ -67,8 +67,11 @@ class StreamEncoder:
         self.catalogue = catalogue
         self.epoch_ns = int(epoch_ns)  #: stamps and log times are epoch + sim time
         self.destination = destination
-        self._imu: dict[str, ImuEncoder] = {}  # topic -> encoder
-        self._odometry: dict[str, OdometryEncoder] = {}  # topic -> encoder
+        self._imu: dict[str, ImuEncoder] = {}  # bridge topic -> encoder
+        # By vehicle, not topic: a shared vehicle topic carries every vehicle, each with its
+        # own frame id (vbi_ros.sensors.vehicle_streams).
+        self._vehicle_imu: dict[str, ImuEncoder] = {}
+        self._odometry: dict[str, OdometryEncoder] = {}
 
     def _write_string(self, topic: str, t: float, text: str) -> None:
         """``text`` as a ``std_msgs/String`` logged at sim time ``t`` [s]."""
@@ -117,10 +120,10 @@ class StreamEncoder:
             return
         if kind == VehicleGroup.IMU and cat.vehicles.imu.type == IMU_TYPE:
             topic = cat.vehicles.imu.topic.format(name=name)
-            if topic not in self._imu:
-                self._imu[topic] = vehicle_imu_encoder(cat.vehicles.imu, name)
-            self._write_each(topic, IMU_TYPE, t, self._imu[topic].encode(t, values[:, 0], values[:, 1],
-                                                                         epoch_ns=self.epoch_ns))
+            if name not in self._vehicle_imu:
+                self._vehicle_imu[name] = vehicle_imu_encoder(cat.vehicles.imu, name)
+            self._write_each(topic, IMU_TYPE, t, self._vehicle_imu[name].encode(t, values[:, 0], values[:, 1],
+                                                                                epoch_ns=self.epoch_ns))
         else:
             spec = cat.vehicles.imu if kind == VehicleGroup.IMU else cat.vehicles.axle_accelerometers
             self._write_raw(spec.topic.format(name=name), TRAJ_TYPE,
@@ -133,10 +136,10 @@ class StreamEncoder:
         and ``<name>/front_axle``, :func:`vbi_ros.bag.cdr.odometry_encoder`)."""
         spec = self.catalogue.vehicles.odometry
         topic = spec.topic.format(name=name)
-        if topic not in self._odometry:
-            self._odometry[topic] = odometry_encoder(spec, name)
-        self._write_each(topic, ODOMETRY_TYPE, t, self._odometry[topic].encode(t, values[:, 0], values[:, 1],
-                                                                               epoch_ns=self.epoch_ns))
+        if name not in self._odometry:
+            self._odometry[name] = odometry_encoder(spec, name)
+        self._write_each(topic, ODOMETRY_TYPE, t, self._odometry[name].encode(t, values[:, 0], values[:, 1],
+                                                                              epoch_ns=self.epoch_ns))
 
     def axle_detection(self, detection: AxleDetection) -> None:
         self._write_string(self.catalogue.bridge.axle_detectors.topic, detection.t, detection.to_json())

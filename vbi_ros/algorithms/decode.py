@@ -148,7 +148,10 @@ class MessageDecoder:
         """The items of one message on a topic routed as ``route``."""
         kind = route.kind
         if kind in VEHICLE_KINDS and not route.group:  # a shared topic: the frame id names the vehicle
-            route = TopicRoute(kind, message_vehicle(msg))
+            name = message_vehicle(msg)
+            if not name:
+                return []  # names no vehicle: not a vbi_ros vehicle stream's message
+            route = TopicRoute(kind, name)
         if kind in (TopicKind.BRIDGE_CHANNELS, TopicKind.VEHICLE_AXLES):
             points = list(msg.points)
             if not points:

@@ -148,6 +148,10 @@ def _text(data: str) -> String:
     return String(data=data)
 
 
+PLAIN_DEPTH = 10
+"""The queue depth of a plain ``create_subscription(Type, topic, callback, 10)``."""
+
+
 class BridgeSolver(Node):
     """The bridge_solver ROS 2 node (see the module docstring)."""
 
@@ -579,6 +583,8 @@ class BridgeSolver(Node):
                 self.acks.acknowledged(topic)
         if self.acks.would_overflow(counts):
             return self._hold(Hold.ACKS, now)
+        if self._shared_topics:
+            self._check_depths(counts)
         blocking = self.windows.blocking(counts)
         if blocking:
             self.windows.held(blocking)
@@ -617,6 +623,23 @@ class BridgeSolver(Node):
         self.windows.sent(counts)
         self._send_probes(now)
         return True
+
+    def _check_depths(self, counts: dict[str, int]) -> None:
+        """Warn (once per reader and topic) when a release step on a shared vehicle topic
+        carries more messages than a plain subscriber's default queue (depth 10): there a step
+        holds every vehicle's samples and goes out whole. DDS discovery does not tell a reader's
+        depth (the graph reports history UNKNOWN, depth 0), so every probed reader is named."""
+        for topic in self._shared_topics:
+            n = counts.get(topic, 0)
+            if n <= PLAIN_DEPTH:
+                continue
+            for c in self.windows.consumers.values():
+                if c.kind is ConsumerKind.PROBED and topic in c.topics:
+                    self._warn_once(f"depth:{c.name}:{topic}", (
+                        f"{c.name} reads {topic}, and a release step ({self.catalogue.clock.period:g} s of sim "
+                        f"time) carries {n} messages there (every vehicle's): with a keep-last queue shallower "
+                        f"than {n} (rclpy's usual depth is {PLAIN_DEPTH}) it loses some; subscribe with a deeper "
+                        "queue (the catalogue's sensor_stream QoS keeps 1000) or use a topic per vehicle"))
 
     def _hold(self, why: Hold, now: float) -> bool:
         self.stalls.hold(why, now)

@@ -75,8 +75,10 @@ from vbi_ros.viz.scene import BeamResponse, SensorPoint, VehicleResponse
 NODE_NAME = "rerun_bridge"
 APPLICATION_ID = "vbi_ros"
 MODES = ("spawn", "serve", "file")
-MAX_UNLISTED = 1000
-"""Vehicle messages held for vehicles not yet in the vehicle list, at most."""
+MAX_UNLISTED = 500
+"""Messages held for a vehicle not yet in the vehicle list, at most (2.5 s of its 200 Hz IMU)."""
+MAX_UNLISTED_VEHICLES = 16
+"""Vehicles not yet listed whose messages are held, at most."""
 GRAPH_PERIOD_S = 0.25
 """Wall seconds between looks at the ROS graph for new vehicles' topics."""
 #: A vehicle whose state has not been updated for this long [s of sim time] is cleared.
@@ -184,7 +186,8 @@ class RerunBridge(Node):
         self._follow("")  # the shared vehicle topics: matched before t = 0, like the bridge's
         # A vehicle's own topics appear when it is queued, before it joins: followed from the
         # graph, so that its first samples (held until its followers subscribe) are not missed.
-        wall_timer(self, GRAPH_PERIOD_S, self._discover)
+        if self._vehicle_patterns:
+            wall_timer(self, GRAPH_PERIOD_S, self._discover)
         # Logged from the executor (a one-shot wall timer), so the line also says the node spins.
         self._announce = wall_timer(self, 0.001, self._announce_streaming)
 
@@ -418,13 +421,22 @@ class RerunBridge(Node):
         """A vehicle message to ``handler`` with its vehicle: ``name``, or on a shared topic the
         one its frame id names."""
         name = name or message_vehicle(msg)
+        if not name:
+            return  # a frame id that names no vehicle
         vehicle = self._vehicles.get(name)
         if vehicle is not None:
             handler(vehicle, msg)
-        elif sum(len(p) for p in self._unlisted.values()) < MAX_UNLISTED:
-            # Its first samples may be taken before its vehicle_list entry (another topic):
-            # held until it is listed; bounded, so a stray frame id costs nothing for good.
-            self._unlisted.setdefault(name, []).append((handler, msg))
+            return
+        # Its first samples may be taken before its vehicle_list entry (another topic): held
+        # until it is listed; bounded per vehicle and in vehicles (the oldest dropped), so
+        # stray names cost nothing for good and crowd out no real vehicle's first samples.
+        held = self._unlisted.get(name)
+        if held is None:
+            if len(self._unlisted) >= MAX_UNLISTED_VEHICLES:
+                del self._unlisted[next(iter(self._unlisted))]
+            held = self._unlisted[name] = []
+        if len(held) < MAX_UNLISTED:
+            held.append((handler, msg))
 
     def _vstyle(self, v: _Vehicle, sub: str, name: str) -> str:
         path = f"vehicles/{v.key}/{sub}"

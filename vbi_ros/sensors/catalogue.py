@@ -15,7 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from vbi_ros.errors import ScenarioError
 from vbi_ros.scenario.load import validation_error
-from vbi_ros.sensors.vehicle_streams import check_template
+from vbi_ros.sensors.vehicle_streams import check_template, is_shared, template_regex
 
 QosName = Literal["sensor_stream", "clock", "latched", "diagnostics", "sensor_data"]
 PositiveRate = Annotated[float, Field(gt=0, le=100000, allow_inf_nan=False)]
@@ -207,6 +207,36 @@ class Catalogue(_Strict):
     ground_truth: GroundTruth
     traffic: TrafficTopics
     diagnostics: Diagnostics
+
+    @model_validator(mode="after")
+    def _shared_topics_apart(self) -> Catalogue:
+        """A shared vehicle topic is one publisher for every vehicle: it must be no other
+        topic of the catalogue, nor look like another kind's per-vehicle topic."""
+        templates = {"vehicles.imu": self.vehicles.imu.topic,
+                     "vehicles.axle_accelerometers": self.vehicles.axle_accelerometers.topic,
+                     "vehicles.odometry": self.vehicles.odometry.topic,
+                     "ground_truth.vehicle_state": self.ground_truth.vehicle_state.topic}
+        fixed = {self.clock.topic, self.traffic.inject.topic, self.traffic.ground_truth.topic,
+                 self.diagnostics.topic, self.bridge.axle_detectors.topic}
+        for group in (self.bridge.accelerometers, self.bridge.strain_gauges, self.bridge.displacements):
+            fixed |= {group.topic.format(id=s.id) for s in group.sensors} | {group.topic.replace("{id}", "")}
+        gt = self.ground_truth
+        fixed |= {gt.bridge_shape.topic, gt.markers.topic, gt.vehicles_list.topic, gt.run_info.topic,
+                  gt.axle_detections.topic, gt.wheel_liftoff.topic}
+        seen: dict[str, str] = {}
+        for field, topic in templates.items():
+            if not is_shared(topic):
+                continue
+            if topic in seen or topic in fixed:
+                other = seen.get(topic, "another topic of the catalogue")
+                raise ValueError(f"{field}.topic = {topic!r}: a shared vehicle topic must be a topic of "
+                                 f"its own, but it is also {other}'s")
+            for other_field, other in templates.items():
+                if not is_shared(other) and template_regex(other).match(topic):
+                    raise ValueError(f"{field}.topic = {topic!r}: looks like a vehicle's topic of "
+                                     f"{other_field}.topic ({other!r}); give it another name")
+            seen[topic] = field
+        return self
 
 
 def default_catalogue_path() -> Path:

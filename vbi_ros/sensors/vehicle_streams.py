@@ -28,8 +28,10 @@ if TYPE_CHECKING:  # the catalogue's schema checks templates with this module
 
 NAME_FIELD = "{name}"
 Stream = tuple[str, str]
-"""One vehicle's (or the bridge's) messages on a topic: ``(topic, vehicle)``; vehicle "" on a
-topic that carries a single stream (a bridge topic, or a vehicle's own)."""
+"""One vehicle's (or the bridge's) messages on a topic: ``(topic, vehicle)``; vehicle "" for
+the bridge's topics (the outbox keys a vehicle's streams by its name on either kind of topic)."""
+FRAME_SUFFIXES = frozenset({"imu", "axle_accelerometers", "vehicle_state", "front_axle"})
+"""The second token of a vehicle message's frame id (see the module docstring)."""
 
 
 def is_shared(template: str) -> bool:
@@ -64,9 +66,12 @@ def vehicle_of_frame(frame_id: str) -> str:
 
 def message_vehicle(msg: Any) -> str:
     """The vehicle of a decoded vehicle message: ``child_frame_id`` of an Odometry, else the
-    header's ``frame_id``."""
+    header's ``frame_id``; "" if that frame id is not ``<vehicle>/<suffix>`` of a vehicle
+    stream (a message from another tool on the topic: no vehicle's)."""
     child = getattr(msg, "child_frame_id", None)
-    return vehicle_of_frame(str(child) if child is not None else str(msg.header.frame_id))
+    frame = str(child) if child is not None else str(msg.header.frame_id)
+    name, _, suffix = frame.partition("/")
+    return name if name and suffix in FRAME_SUFFIXES else ""
 
 
 def vehicle_templates(catalogue: Catalogue) -> dict[str, str]:
