@@ -679,3 +679,18 @@ def test_single_process_launch_with_a_recorder_writes_the_whole_bag(ros_domain_i
         solver_topics = [c for c in reader.connections if c.topic.startswith(("/clock", "/bridge/", "/vehicles/",
                                                                                "/ground_truth/"))]
         assert sum(c.msgcount for c in solver_topics) == published
+
+
+@pytest.mark.slow
+def test_long_random_traffic_with_a_topic_per_vehicle_gets_one_note(capsys: pytest.CaptureFixture[str]) -> None:
+    from vbi_ros.cli.cmd_launch import _note_topic_growth
+
+    traffic = str(REPO / "msgs_config" / "sensors_traffic.yaml")
+    cases = ((["traffic.mode=random"], None, None, True), (["traffic.mode=random"], 3600.0, None, True),
+             (["traffic.mode=random"], 600.0, None, False), (["traffic.mode=random"], None, traffic, False),
+             ([], None, None, False))
+    for extra, duration, sensors, noted in cases:
+        graph = graph_for_scenario(E01, duration=duration, extra=extra, sensors=sensors)
+        _note_topic_growth(graph, duration)
+        err = capsys.readouterr().err
+        assert (err.count("sensors_traffic.yaml") == 1) is noted, (extra, duration, sensors, err)
