@@ -10,13 +10,12 @@ A bag without them (an older or offline bag, another tool's) keeps the catalogue
 from __future__ import annotations
 
 import json
+from typing import Any
 
 from vbi_ros.bag.epoch import RUN_INFO_TOPIC, decode_string
 from vbi_ros.bag.reader import BagReader
 from vbi_ros.sensors.catalogue import Catalogue
-from vbi_ros.sensors.vehicle_streams import check_template, vehicle_templates
-
-KINDS = ("imu", "axle_accelerometers", "vehicle_state", "odometry")
+from vbi_ros.sensors.vehicle_streams import VEHICLE_FIELDS, check_template, vehicle_templates
 
 
 def recorded_vehicle_templates(reader: BagReader) -> dict[str, str] | None:
@@ -26,9 +25,9 @@ def recorded_vehicle_templates(reader: BagReader) -> dict[str, str] | None:
         for message in reader.messages([RUN_INFO_TOPIC]):
             info = json.loads(decode_string(bytes(message.data)))
             found = info.get("vehicle_topics") if isinstance(info, dict) else None
-            if not isinstance(found, dict) or set(found) != set(KINDS):
+            if not isinstance(found, dict) or set(found) != set(VEHICLE_FIELDS):
                 return None
-            return {kind: check_template(str(found[kind])) for kind in KINDS}
+            return {kind: check_template(str(found[kind])) for kind in VEHICLE_FIELDS}
     except (ValueError, TypeError, AttributeError):
         pass
     return None
@@ -39,12 +38,10 @@ def catalogue_for_bag(reader: BagReader, catalogue: Catalogue) -> Catalogue:
     found = recorded_vehicle_templates(reader)
     if found is None or found == vehicle_templates(catalogue):
         return catalogue
-    v = catalogue.vehicles
-    vehicles = v.model_copy(update={
-        "imu": v.imu.model_copy(update={"topic": found["imu"]}),
-        "axle_accelerometers": v.axle_accelerometers.model_copy(update={"topic": found["axle_accelerometers"]}),
-        "odometry": v.odometry.model_copy(update={"topic": found["odometry"]})})
-    gt = catalogue.ground_truth
-    state = gt.vehicle_state.model_copy(update={"topic": found["vehicle_state"]})
-    truth = gt.model_copy(update={"vehicle_state": state})
-    return catalogue.model_copy(update={"vehicles": vehicles, "ground_truth": truth})
+    sections: dict[str, Any] = {}  # section name -> its copy with the recorded topics
+    for kind, field in VEHICLE_FIELDS.items():
+        name, group = field.split(".")
+        section = sections.get(name, getattr(catalogue, name))
+        spec = getattr(section, group).model_copy(update={"topic": found[kind]})
+        sections[name] = section.model_copy(update={group: spec})
+    return catalogue.model_copy(update=sections)

@@ -112,7 +112,7 @@ from vbi_ros.nodes.standalone import run_standalone
 from vbi_ros.scenario import build_config, load_scenario
 from vbi_ros.scenario.build import vehicle_entry
 from vbi_ros.sensors.catalogue import Catalogue, Topic, load_catalogue
-from vbi_ros.sensors.vehicle_streams import shared_topics, vehicle_templates
+from vbi_ros.sensors.vehicle_streams import shared_topics, vehicle_specs, vehicle_templates
 from vbi_ros.simtime import format_epoch, from_ns, parse_epoch, to_ns
 from vbi_ros.stop_flag import StopFlag
 
@@ -318,12 +318,11 @@ class BridgeSolver(Node):
 
     def _vehicle_publisher(self, kind: str, topic: str) -> Any:
         """A publisher of a vehicle stream ``kind`` (imu, axle_accelerometers, vehicle_state, odometry)."""
-        v = self.catalogue.vehicles
-        msg_type, qos = {"imu": (messages.Imu if v.imu.type == IMU_TYPE else messages.JointTrajectory, v.imu.qos),
-                         "axle_accelerometers": (messages.JointTrajectory, v.axle_accelerometers.qos),
-                         "vehicle_state": (messages.JointTrajectory, self.catalogue.ground_truth.vehicle_state.qos),
-                         "odometry": (messages.Odometry, v.odometry.qos)}[kind]
-        return self.create_publisher(msg_type, topic, profile(qos))
+        spec = vehicle_specs(self.catalogue)[kind]
+        # What the outbox encodes: an Imu per sample only for an Imu-typed IMU, else batches.
+        msg_type = (messages.Odometry if kind == "odometry"
+                    else messages.Imu if kind == "imu" and spec.type == IMU_TYPE else messages.JointTrajectory)
+        return self.create_publisher(msg_type, topic, profile(spec.qos))
 
     def _vehicle_publishers(self, name: str) -> None:
         """A queued vehicle's publishers on its own topics (a shared topic's exists already:

@@ -15,7 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from vbi_ros.errors import ScenarioError
 from vbi_ros.scenario.load import validation_error
-from vbi_ros.sensors.vehicle_streams import check_template, is_shared, template_regex
+from vbi_ros.sensors.vehicle_streams import VEHICLE_FIELDS, check_template, is_shared, template_regex, vehicle_templates
 
 QosName = Literal["sensor_stream", "clock", "latched", "diagnostics", "sensor_data"]
 PositiveRate = Annotated[float, Field(gt=0, le=100000, allow_inf_nan=False)]
@@ -212,10 +212,7 @@ class Catalogue(_Strict):
     def _shared_topics_apart(self) -> Catalogue:
         """A shared vehicle topic is one publisher for every vehicle: it must be no other
         topic of the catalogue, nor look like another kind's per-vehicle topic."""
-        templates = {"vehicles.imu": self.vehicles.imu.topic,
-                     "vehicles.axle_accelerometers": self.vehicles.axle_accelerometers.topic,
-                     "vehicles.odometry": self.vehicles.odometry.topic,
-                     "ground_truth.vehicle_state": self.ground_truth.vehicle_state.topic}
+        templates = {VEHICLE_FIELDS[kind]: topic for kind, topic in vehicle_templates(self).items()}
         fixed = {self.clock.topic, self.traffic.inject.topic, self.traffic.ground_truth.topic,
                  self.diagnostics.topic, self.bridge.axle_detectors.topic}
         for group in (self.bridge.accelerometers, self.bridge.strain_gauges, self.bridge.displacements):

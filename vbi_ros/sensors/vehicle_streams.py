@@ -24,12 +24,15 @@ import re
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # the catalogue's schema checks templates with this module
-    from vbi_ros.sensors.catalogue import Catalogue
+    from vbi_ros.sensors.catalogue import Catalogue, Topic
 
 NAME_FIELD = "{name}"
 Stream = tuple[str, str]
 """One vehicle's (or the bridge's) messages on a topic: ``(topic, vehicle)``; vehicle "" for
 the bridge's topics (the outbox keys a vehicle's streams by its name on either kind of topic)."""
+VEHICLE_FIELDS = {"imu": "vehicles.imu", "axle_accelerometers": "vehicles.axle_accelerometers",
+                  "vehicle_state": "ground_truth.vehicle_state", "odometry": "vehicles.odometry"}
+"""A vehicle's stream kinds and the catalogue field (``section.group``) of each one's topic."""
 FRAME_SUFFIXES = frozenset({"imu", "axle_accelerometers", "vehicle_state", "front_axle"})
 """The second token of a vehicle message's frame id (see the module docstring)."""
 
@@ -59,11 +62,6 @@ def template_regex(template: str) -> re.Pattern[str]:
     return re.compile("^" + re.escape(head) + r"(?P<name>[^/]+)" + re.escape(tail) + "$")
 
 
-def vehicle_of_frame(frame_id: str) -> str:
-    """The vehicle a frame id belongs to: its first token (``car_1/imu`` → ``car_1``)."""
-    return frame_id.partition("/")[0]
-
-
 def message_vehicle(msg: Any) -> str:
     """The vehicle of a decoded vehicle message: ``child_frame_id`` of an Odometry, else the
     header's ``frame_id``; "" if that frame id is not ``<vehicle>/<suffix>`` of a vehicle
@@ -74,12 +72,19 @@ def message_vehicle(msg: Any) -> str:
     return name if name and suffix in FRAME_SUFFIXES else ""
 
 
+def vehicle_specs(catalogue: Catalogue) -> dict[str, Topic]:
+    """The catalogue's topic entry of each vehicle stream kind (:data:`VEHICLE_FIELDS`)."""
+    out = {}
+    for kind, field in VEHICLE_FIELDS.items():
+        section, group = field.split(".")
+        out[kind] = getattr(getattr(catalogue, section), group)
+    return out
+
+
 def vehicle_templates(catalogue: Catalogue) -> dict[str, str]:
     """The vehicle topic templates by kind: ``imu``, ``axle_accelerometers``,
     ``vehicle_state``, ``odometry``; each with ``{name}`` or shared (see the module docstring)."""
-    v = catalogue.vehicles
-    return {"imu": v.imu.topic, "axle_accelerometers": v.axle_accelerometers.topic,
-            "vehicle_state": catalogue.ground_truth.vehicle_state.topic, "odometry": v.odometry.topic}
+    return {kind: spec.topic for kind, spec in vehicle_specs(catalogue).items()}
 
 
 def vehicle_topics(catalogue: Catalogue, name: str) -> dict[str, str]:
