@@ -1,8 +1,10 @@
 """Entry point of the ``vbi-ros`` command.
 
 Each sub-command lives in its own module ``vbi_ros/cli/cmd_<name>.py`` that defines
-``register(subparsers)``; modules are discovered at start-up, so adding a command never
-touches this file. Handlers import their heavy dependencies lazily to keep ``--help`` fast.
+``register(subparsers)`` and registers the command ``<name>`` (``_`` read as ``-``); modules
+are discovered at start-up, so adding a command never touches this file. A run imports only
+the module of its command, and handlers import their heavy dependencies lazily, to keep
+start-up and ``--help`` fast.
 
 Every :class:`vbi_ros.errors.VbiError` becomes one line on stderr and exit status 2; no
 traceback is shown unless ``VBI_ROS_DEBUG=1``.
@@ -31,8 +33,17 @@ from vbi_ros import __version__  # noqa: E402
 from vbi_ros.errors import VbiError  # noqa: E402
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Build the argument parser with every discovered sub-command."""
+def command_modules() -> list[str]:
+    """Names of the sub-command modules (``cmd_<name>``), sorted."""
+    package = importlib.import_module("vbi_ros.cli")
+    return sorted(info.name for info in pkgutil.iter_modules(package.__path__)
+                  if info.name.startswith("cmd_"))
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """Build the argument parser with every discovered sub-command, or with just the module
+    ``only`` (``cmd_<name>``): a run needs only its own command, and importing and building all
+    of them is ~30 ms of a ~0.5 s ``simulate``."""
     parser = argparse.ArgumentParser(
         prog="vbi-ros",
         description="Vehicle-bridge interaction simulation and ROS 2 virtual sensors.",
@@ -40,22 +51,27 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"vbi-ros {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     subparsers.required = True
-    package = importlib.import_module("vbi_ros.cli")
-    names = sorted(
-        info.name
-        for info in pkgutil.iter_modules(package.__path__)
-        if info.name.startswith("cmd_")
-    )
-    for name in names:
+    for name in [only] if only else command_modules():
         module = importlib.import_module(f"vbi_ros.cli.{name}")
         module.register(subparsers)
     return parser
 
 
+def _command_module(argv: Sequence[str]) -> str | None:
+    """The module of the command ``argv`` names first (``run-algorithm`` is
+    ``cmd_run_algorithm``), if it names one before any option; None otherwise (``--help``, a
+    typo): then the full parser lists or refuses every command."""
+    if not argv or argv[0].startswith("-"):
+        return None
+    name = "cmd_" + argv[0].replace("-", "_")
+    return name if name in command_modules() else None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``vbi-ros`` and return its exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    words = list(sys.argv[1:] if argv is None else argv)
+    only = _command_module(words)
+    args = build_parser(only).parse_args(words)
     try:
         status = args.func(args)
     except VbiError as exc:
