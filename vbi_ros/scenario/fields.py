@@ -104,7 +104,10 @@ class Strict(BaseModel):
     """Base model: unknown fields are errors, models are immutable, and a boolean is never
     taken for a number (pydantic alone would read ``length: true``, or ``yes``, as 1.0)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # defer_build: a model's validator is built at its first use, not when its class is made.
+    # Importing the ~40 scenario models otherwise builds one validator each, most of them only
+    # ever used inside Scenario's (~30 ms of a ~0.45 s `vbi-ros simulate`).
+    model_config = ConfigDict(extra="forbid", frozen=True, defer_build=True)
 
     @model_validator(mode="before")
     @classmethod
