@@ -26,7 +26,9 @@ Rows (targets of issue 13):
    (target >= 10x; measured in this run when ``VBI2D_DIR`` points at an unmodified VBI-2D
    checkout and ``octave-cli`` is on the PATH; otherwise the issue's figure, 21 s of CPU on
    2026-12-16 when a pure-Python loop of 1e7 additions took 3.3 s, scaled by that same loop
-   timed now — and the row says so);
+   timed now — and the row says so); its note also gives the same run handed E01's config
+   ready-made (no YAML, no validation): what the process would take with a loader that cost
+   nothing;
 3. the E01 live event offline (engine + default sensor models, no ROS) against the engine alone
    on the same event (target: RTF >= half the engine-only RTF);
 4. ``vbi-ros launch E01 --rtf 0 --record`` with the default catalogue, nothing lost, against the
@@ -131,6 +133,7 @@ def simulate_rows(tmp: Path) -> list[Row]:
     first = wall(cmd)
     warm = statistics.median(wall(cmd) for _ in range(5))
     floor = statistics.median(wall([sys.executable, "-c", "import numpy"]) for _ in range(5))
+    engine = statistics.median(wall(engine_process(tmp)) for _ in range(5))
     rows = [Row("first `simulate` E01 in this run vs warm", f"{first:.2f} s", f"{warm:.2f} s (warm median of 5)",
                 first / warm, "<= 1.3x", first / warm <= 1.3, cal, f"{first * 1e3 / cal.python_ms:.1f}",
                 "no JIT at use time: the C kernel is built by setup.sh")]
@@ -149,8 +152,40 @@ def simulate_rows(tmp: Path) -> list[Row]:
     rows.append(Row("whole-process `simulate` E01 vs VBI-2D", f"{warm:.2f} s", f"{ref:.2f} s ({where})",
                     ratio, ">= 10x", ratio >= 10.0, cal, f"{warm * 1e3 / cal.python_ms:.1f}",
                     f"floor of this machine now (python -c 'import numpy'): {floor:.2f} s; "
-                    f"simulate = floor x {warm / floor:.1f}"))
+                    f"simulate = floor x {warm / floor:.1f}; the same run with no scenario file "
+                    f"(its config unpickled: no YAML, no validation) {engine:.2f} s, at most "
+                    f"{ref / engine:.1f}x VBI-2D whatever the loader"))
     return rows
+
+
+ENGINE_ONLY = """
+import pickle, sys
+from pathlib import Path
+from vbi_ros.core.simulate import simulate
+from vbi_ros.core.summary import format_summary, summarize
+from vbi_ros.io.result_npz import save_result
+config, text = pickle.loads(Path(sys.argv[1]).read_bytes())
+result = simulate(config)
+save_result(result, Path(sys.argv[2]), text)
+print(format_summary(summarize(result), "E01"))
+heavy = sorted(m for m in sys.modules if m.split(".")[0] in ("pydantic", "yaml", "scipy", "vbi_ros.scenario"))
+if heavy or any(m.startswith("vbi_ros.scenario") for m in sys.modules):
+    raise SystemExit(f"not engine-only: {heavy}")
+"""
+
+
+def engine_process(tmp: Path) -> list[str]:
+    """A process that does what ``vbi-ros simulate`` E01 does (run, write the .npz, print the
+    summary) but is handed E01's config ready-made: the bound of any scenario loader."""
+    import pickle
+
+    from vbi_ros.scenario import build_config, load_scenario
+
+    loaded = load_scenario(E01)
+    blob = tmp / "e01_config.pickle"
+    if not blob.exists():
+        blob.write_bytes(pickle.dumps((build_config(loaded), loaded.text)))
+    return [sys.executable, "-c", ENGINE_ONLY, str(blob), str(tmp / "e01_engine.npz")]
 
 
 def live_event_row(duration: float) -> tuple[Row, float]:
