@@ -136,13 +136,26 @@ def test_shared_vehicle_topics_carry_the_same_data_to_every_consumer(ros_domain_
 
 
 SHALLOW = """
+import json, sys
 import rclpy
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
 rclpy.init()
 node = Node("shallow")
-node.create_subscription(Imu, "/vehicles/imu", lambda m: None, 2)
+seen = {}
+
+def take(msg):
+    seen.setdefault(msg.header.frame_id, []).append([msg.header.stamp.sec, msg.header.stamp.nanosec])
+
+def report():
+    with open(sys.argv[1] + ".tmp", "w") as f:
+        json.dump(seen, f)
+    import os
+    os.replace(sys.argv[1] + ".tmp", sys.argv[1])
+
+node.create_subscription(Imu, "/vehicles/imu", take, 5)  # keep last 5: under a step's 12
+node.create_timer(0.2, report)
 print("subscribed", flush=True)
 try:
     rclpy.spin(node)
@@ -152,12 +165,17 @@ except BaseException:
 
 
 @pytest.mark.slow
-def test_a_reader_of_a_shared_topic_is_warned_when_a_step_outgrows_a_plain_queue(
+def test_a_plain_shallow_reader_of_a_shared_topic_gets_every_vehicles_samples(
         ros_domain_id: int, tmp_path: Path) -> None:
     """Six cars at once put twelve Imu messages in each 10 ms step of /vehicles/imu, more than
-    the depth 10 of a plain subscriber, and a step goes out whole: bridge_solver names the
-    reader and says what to do (DDS does not tell it the reader's depth)."""
+    the depth (5) of the plain subscriber here. The step goes out in parts the reader can take:
+    it receives every sample of every car, in order, as the bag (rosbags) has them."""
+    import json
+    import time
+
     import yaml
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
 
     scenario = yaml.safe_load(E01.read_text(encoding="utf-8"))
     scenario["profile"]["path"] = str(SCENARIOS / scenario["profile"]["path"])  # the copy lives elsewhere
@@ -166,17 +184,36 @@ def test_a_reader_of_a_shared_topic_is_warned_when_a_step_outgrows_a_plain_queue
                             for i in range(6)]
     six = tmp_path / "six_cars.yaml"
     six.write_text(yaml.safe_dump(scenario), encoding="utf-8")
-    reader = subprocess.Popen([sys.executable, "-c", SHALLOW], cwd=REPO_ROOT, stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    seen_file = tmp_path / "seen.json"
+    reader = subprocess.Popen([sys.executable, "-c", SHALLOW, str(seen_file)], cwd=REPO_ROOT,
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
         assert reader.stdout is not None and reader.stdout.readline().strip() == "subscribed"
         args = [sys.executable, "-m", "vbi_ros.cli.main", "launch", str(six), "--rtf", "0", "--duration", "1",
-                "--sensors", str(TRAFFIC), "--wait-for", "shallow", "--timeout", "200"]
+                "--sensors", str(TRAFFIC), "--wait-for", "shallow", "--record", str(tmp_path / "bag"),
+                "--timeout", "200"]
         done = subprocess.run(args, cwd=REPO_ROOT, capture_output=True, text=True, timeout=260)
+        log = done.stdout + done.stderr
+        assert done.returncode == 0, log[-3000:]
+        expected: dict[str, list[list[int]]] = {}
+        with AnyReader([tmp_path / "bag"], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as bag:
+            conns = [c for c in bag.connections if c.topic == "/vehicles/imu"]
+            for conn, _, raw in bag.messages(connections=conns):
+                msg: Any = bag.deserialize(raw, conn.msgtype)
+                expected.setdefault(msg.header.frame_id, []).append([msg.header.stamp.sec, msg.header.stamp.nanosec])
+        total = sum(map(len, expected.values()))
+        assert sorted(expected) == [f"car_{i}/imu" for i in range(6)] and total >= 6 * 100
+        seen: dict[str, list[list[int]]] = {}
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:  # the reader reports every 0.2 s; its last messages may still be queued
+            if seen_file.exists():
+                seen = json.loads(seen_file.read_text())
+                if sum(map(len, seen.values())) >= total:
+                    break
+            time.sleep(0.1)
     finally:
         reader.terminate()
         reader.wait(timeout=30)
-    log = done.stdout + done.stderr
-    assert done.returncode == 0, log[-3000:]
-    warned = [line for line in log.splitlines() if "/shallow reads /vehicles/imu" in line]
-    assert len(warned) == 1 and "carries 12 messages" in warned[0] and "deeper" in warned[0], log[-3000:]
+    for frame, stamps in expected.items():
+        assert seen.get(frame) == stamps, (frame, len(seen.get(frame, [])), len(stamps))
+    assert "loses some" not in log

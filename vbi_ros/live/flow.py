@@ -138,6 +138,20 @@ class ConsumerWindows:
                     break
         return out
 
+    def room(self, topics: Iterable[str]) -> dict[str, int]:
+        """Per topic of ``topics`` that a probed node reads: how many more messages may go out
+        there now without any such node having more than :attr:`window` unconfirmed (0 when one
+        is at or over it). Topics no probed node reads are left out."""
+        out: dict[str, int] = {}
+        for c in self.consumers.values():
+            if c.kind is not ConsumerKind.PROBED:
+                continue
+            for t in topics:
+                if t in c.topics:
+                    free = max(0, self.window - c.pending.get(t, 0))
+                    out[t] = min(out.get(t, free), free)
+        return out
+
     def sent(self, counts: Mapping[str, int]) -> None:
         """Record published messages (per topic)."""
         for c in self.consumers.values():

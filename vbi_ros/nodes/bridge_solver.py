@@ -148,8 +148,12 @@ def _text(data: str) -> String:
     return String(data=data)
 
 
-PLAIN_DEPTH = 10
-"""The queue depth of a plain ``create_subscription(Type, topic, callback, 10)``."""
+class Released(Enum):
+    """What one attempt at a release step published."""
+
+    NOTHING = "nothing"  #: something holds the step
+    PART = "part"        #: a part of the step; the rest follows
+    STEP = "step"        #: the step (or its last part): on to the next
 
 
 class BridgeSolver(Node):
@@ -549,9 +553,11 @@ class BridgeSolver(Node):
                 if self.rtf > 0 and time.monotonic() < self.pacer.due(k, self.rtf):
                     break
                 self.outbox.fill(self.queue.time_of(k))
-                if not self._release(k, end):
+                released = self._release(k, end)
+                if released is Released.NOTHING:
                     break
-                self._step += 1
+                if released is Released.STEP:
+                    self._step += 1
         except SolverError as exc:
             self.get_logger().error(f"solver stopped: {exc}")  # type: ignore[no-untyped-call]
             self._last_error = str(exc)
@@ -569,10 +575,20 @@ class BridgeSolver(Node):
         return self._end_step
 
     # ------------------------------------------------------------------ release
-    def _release(self, step: int, end: int | None) -> bool:
-        """Publish one release step (``/clock`` first) if nothing holds it; True if done."""
-        items, counts, joins = self.planner.plan(self.queue, step)[1:]
+    def _release(self, step: int, end: int | None) -> Released:
+        """Publish one release step (``/clock`` first), or its next part, if nothing holds it.
+
+        On a shared vehicle topic a step carries every vehicle's samples. There it goes out in
+        parts that keep each probed reader within its consumer window, as a topic per vehicle
+        does, so a plain keep-last reader loses none of them however many vehicles are on the
+        bridge (:meth:`ConsumerWindows.room`, :mod:`vbi_ros.live.step_plan`)."""
+        limits = self.windows.room(self._shared_topics) if self._shared_topics else None
+        plan = self.planner.plan(self.queue, step, limits)
+        items, counts, joins = plan.items, plan.counts, plan.joins
         now = time.monotonic()
+        if not items and not plan.last:  # the next shared-topic message has no room yet
+            self._send_probes(now)
+            return self._hold(Hold.SUBSCRIBERS, now)
         for name in joins:
             if not self._join_ready(name, now):
                 return self._hold(Hold.JOIN, now)
@@ -582,8 +598,6 @@ class BridgeSolver(Node):
                 self.acks.acknowledged(topic)
         if self.acks.would_overflow(counts):
             return self._hold(Hold.ACKS, now)
-        if self._shared_topics:
-            self._check_depths(counts)
         blocking = self.windows.blocking(counts)
         if blocking:
             self.windows.held(blocking)
@@ -591,14 +605,17 @@ class BridgeSolver(Node):
             return self._hold(Hold.SUBSCRIBERS, now)
         if self.stalls.resume(now):
             self._restart_pacing()
-        self.queue.pop(step)
-        self.planner.released()
-        sim_ns = self.queue.time_of(step)
-        if end is not None and step == end:
-            sim_ns = min(sim_ns, to_ns(self.duration))
-        self._released_ns = sim_ns
-        self._clock_pub.publish(encode_clock(self.epoch_ns + sim_ns))
-        sent = 1
+        if plan.last:
+            self.queue.pop(step)
+        self.planner.released(plan)
+        sent = 0
+        if plan.first:
+            sim_ns = self.queue.time_of(step)
+            if end is not None and step == end:
+                sim_ns = min(sim_ns, to_ns(self.duration))
+            self._released_ns = sim_ns
+            self._clock_pub.publish(encode_clock(self.epoch_ns + sim_ns))
+            sent = 1
         pubs = self._by_topic
         markers = self._group_topic["markers"]
         for item in items:
@@ -621,28 +638,11 @@ class BridgeSolver(Node):
         self.acks.sent(counts)
         self.windows.sent(counts)
         self._send_probes(now)
-        return True
+        return Released.STEP if plan.last else Released.PART
 
-    def _check_depths(self, counts: dict[str, int]) -> None:
-        """Warn (once per reader and topic) when a release step on a shared vehicle topic
-        carries more messages than a plain subscriber's default queue (depth 10): there a step
-        holds every vehicle's samples and goes out whole. DDS discovery does not tell a reader's
-        depth (the graph reports history UNKNOWN, depth 0), so every probed reader is named."""
-        for topic in self._shared_topics:
-            n = counts.get(topic, 0)
-            if n <= PLAIN_DEPTH:
-                continue
-            for c in self.windows.consumers.values():
-                if c.kind is ConsumerKind.PROBED and topic in c.topics:
-                    self._warn_once(f"depth:{c.name}:{topic}", (
-                        f"{c.name} reads {topic}, and a release step ({self.catalogue.clock.period:g} s of sim "
-                        f"time) carries {n} messages there (every vehicle's): with a keep-last queue shallower "
-                        f"than {n} (rclpy's usual depth is {PLAIN_DEPTH}) it loses some; subscribe with a deeper "
-                        "queue (the catalogue's sensor_stream QoS keeps 1000) or use a topic per vehicle"))
-
-    def _hold(self, why: Hold, now: float) -> bool:
+    def _hold(self, why: Hold, now: float) -> Released:
         self.stalls.hold(why, now)
-        return False
+        return Released.NOTHING
 
     def _send_probes(self, now: float) -> None:
         send_window_probes(self.windows, lambda name: self.tracker.probe(name, now))
