@@ -23,7 +23,7 @@ from vbi_ros.algorithms.base import Requirement, VehicleGroup, vehicle_group
 from vbi_ros.sensors.axle_detectors import AxleDetection, AxleEvent
 from vbi_ros.sensors.catalogue import Catalogue
 from vbi_ros.sensors.stream import Samples
-from vbi_ros.sensors.vehicle_streams import message_vehicle, template_regex
+from vbi_ros.sensors.vehicle_streams import message_vehicle, template_regex, vehicle_templates, vehicle_topics
 
 FloatArray = NDArray[np.float64]
 
@@ -39,7 +39,11 @@ class TopicKind(str, Enum):
     VEHICLE_LIST = "vehicle_list"
 
 
-VEHICLE_KINDS = (TopicKind.VEHICLE_IMU, TopicKind.VEHICLE_AXLES, TopicKind.VEHICLE_ODOMETRY)
+_VEHICLE_KINDS = {"imu": TopicKind.VEHICLE_IMU, "axle_accelerometers": TopicKind.VEHICLE_AXLES,
+                  "odometry": TopicKind.VEHICLE_ODOMETRY}
+"""The vehicle streams algorithms read (:data:`vbi_ros.sensors.vehicle_streams.VEHICLE_FIELDS`
+keys; ground truth is not given to them) and their topic kinds."""
+VEHICLE_KINDS = tuple(_VEHICLE_KINDS.values())
 """The topic kinds of a vehicle's own streams."""
 
 
@@ -84,10 +88,8 @@ class MessageDecoder:
         self._static[br.axle_detectors.topic] = TopicRoute(TopicKind.AXLE_EVENTS)
         self._static[catalogue.ground_truth.axle_detections.topic] = TopicRoute(TopicKind.AXLE_TRUTH)
         self._static[catalogue.ground_truth.vehicles_list.topic] = TopicRoute(TopicKind.VEHICLE_LIST)
-        v = catalogue.vehicles
-        self._vehicle = [(template_regex(v.imu.topic), TopicKind.VEHICLE_IMU),
-                         (template_regex(v.axle_accelerometers.topic), TopicKind.VEHICLE_AXLES),
-                         (template_regex(v.odometry.topic), TopicKind.VEHICLE_ODOMETRY)]
+        templates = vehicle_templates(catalogue)
+        self._vehicle = [(template_regex(templates[stream]), kind) for stream, kind in _VEHICLE_KINDS.items()]
 
     def route(self, topic: str) -> TopicRoute | None:
         """How to decode ``topic``; None for topics algorithms do not see."""
@@ -101,10 +103,9 @@ class MessageDecoder:
         return None
 
     def vehicle_topics(self, name: str) -> dict[TopicKind, str]:
-        v = self.catalogue.vehicles
-        return {TopicKind.VEHICLE_IMU: v.imu.topic.format(name=name),
-                TopicKind.VEHICLE_AXLES: v.axle_accelerometers.topic.format(name=name),
-                TopicKind.VEHICLE_ODOMETRY: v.odometry.topic.format(name=name)}
+        """Vehicle ``name``'s topics that algorithms read, by kind."""
+        topics = vehicle_topics(self.catalogue, name)
+        return {kind: topics[stream] for stream, kind in _VEHICLE_KINDS.items()}
 
     def vehicle_route(self, kind: TopicKind, name: str) -> TopicRoute:
         """The route of vehicle ``name``'s topic of ``kind``: on a shared topic every message
