@@ -68,7 +68,7 @@ from vbi_ros.sensors.catalogue import load_catalogue
 from vbi_ros.sensors.vehicle_streams import is_shared, message_vehicle, shared_topics, template_regex
 from vbi_ros.simtime import stamp_to_t
 from vbi_ros.viz import rerun_log, ros_decode, scene
-from vbi_ros.viz.blueprint import build_blueprint
+from vbi_ros.viz.blueprint import build_blueprint, vehicles_in_view
 from vbi_ros.viz.ros_decode import IMU_TYPE, TopicLayout, VehicleInfo
 from vbi_ros.viz.scene import BeamResponse, SensorPoint, VehicleResponse
 
@@ -265,7 +265,7 @@ class RerunBridge(Node):
     def _blueprint(self) -> Any:
         groups = [g for g in ros_decode.BRIDGE_GROUPS.values()
                   if any(r[2] == g for r in self.layout.bridge_topics())]
-        vehicles = list(self._vehicles.values())
+        vehicles = vehicles_in_view([(v, v.cleared) for v in self._vehicles.values()])
         return build_blueprint(groups=groups, vehicle_keys=[v.key for v in vehicles],
                                vehicle_names=[v.info.name for v in vehicles], scale=self.scale,
                                vehicle_views=VEHICLE_VIEWS)
@@ -352,12 +352,22 @@ class RerunBridge(Node):
         self._beam = BeamResponse(t=beam.t[-1:], x=beam.x, length=beam.length, supports_x=beam.supports_x,
                                   disp=disp[-1:])
         now = float(beam.t[-1])
+        shown = self._shown()
         for v in self._vehicles.values():
             if v.geometry_logged and not v.cleared and now - v.last_t > STALE_AFTER_S:
                 self.rec.set_time(rerun_log.TIMELINE, duration=now)
                 self.rec.log(f"{rerun_log.ELEVATION}/vehicles/{v.key}", rr.Clear(recursive=True))
                 self.rec.reset_time()
                 v.cleared = True
+        if self._shown() != shown:
+            self._send_blueprint()
+
+    def _send_blueprint(self) -> None:
+        self.rec.send_blueprint(self._blueprint(), make_active=True, make_default=True)
+
+    def _shown(self) -> list[str]:
+        """Keys of the vehicles the blueprint shows now."""
+        return [v.key for v in vehicles_in_view([(v, v.cleared) for v in self._vehicles.values()])]
 
     def _forces(self) -> float:
         if self._force_scale is None:
@@ -383,7 +393,7 @@ class RerunBridge(Node):
         self._follow(info.name)
         for handler, held in self._unlisted.pop(info.name, []):
             handler(vehicle, held)
-        self.rec.send_blueprint(self._blueprint(), make_active=True, make_default=True)
+        self._send_blueprint()
         self._log.info(f"vehicle {info.name} ({info.model}, {info.n_wheels} axles): streaming")
 
     def _vehicle_streams(self, name: str) -> list[tuple[type, str, Callable[[_Vehicle, Any], None]]]:
@@ -467,7 +477,11 @@ class RerunBridge(Node):
         if "x" not in col or any(c not in col for c in forces) or self._beam is None:
             return
         v.last_t = float(t[-1])
-        v.cleared = False
+        if v.cleared:  # back after a gap: in the blueprint again
+            shown = self._shown()
+            v.cleared = False
+            if self._shown() != shown:
+                self._send_blueprint()
         beam = self._beam
         wheel_x = ros_decode.wheel_positions(values[:, col["x"]], v.info)
         m = t.size

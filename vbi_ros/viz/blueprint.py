@@ -8,7 +8,8 @@ Layout, top to bottom:
    moment in the first tab; velocity, rotation, shear and the quasi-static channels in
    further tabs when present).
 3. Vehicles: contact forces of every vehicle in one plot, and a tab per vehicle with its DOF
-   displacements (plus DOF accelerations when present), and the info text.
+   displacements (plus DOF accelerations when present), and the info text. A live stream
+   shows the vehicles on the bridge and the latest ones gone (:func:`vehicles_in_view`).
 
 Entity paths follow :mod:`vbi_ros.viz.rerun_log`.
 """
@@ -16,10 +17,27 @@ Entity paths follow :mod:`vbi_ros.viz.rerun_log`.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TypeVar
 
 import rerun.blueprint as rrb
 
 from vbi_ros.viz.rerun_log import ELEVATION, GROUP_UNITS, TIMELINE
+
+T = TypeVar("T")
+
+LIVE_VEHICLES = 8
+"""Vehicles a live blueprint shows at most, besides those on the bridge (:func:`vehicles_in_view`)."""
+
+
+def vehicles_in_view(vehicles: Sequence[tuple[T, bool]], limit: int = LIVE_VEHICLES) -> list[T]:
+    """The vehicles a live blueprint shows, of ``(vehicle, gone)`` in the order they came: every
+    one still streaming, and the latest gone ones while fewer than ``limit`` are shown. Random
+    traffic brings vehicles without end, and a tab per vehicle ever seen would make the layout
+    (and each new vehicle's blueprint) grow with the run; a scheduled event keeps all of its."""
+    gone = [i for i, (_, left) in enumerate(vehicles) if left]
+    keep = set(gone[len(gone) - max(0, limit - (len(vehicles) - len(gone))):]) if gone else set()
+    return [v for i, (v, left) in enumerate(vehicles) if not left or i in keep]
+
 
 _TAB_GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("Bridge response", ("displacement", "acceleration", "bending_moment", "strain")),
