@@ -89,6 +89,8 @@ def test_a_part_waits_when_a_limited_topic_has_no_room() -> None:
     assert rest.last and not rest.first and rest.counts == {"/vehicles/imu": 12, "/bridge/acc": 2}
     # the second bridge message is the 15th item (join, 6 Imu, acc, 6 Imu, acc, leave)
     assert part_length([], {"/x": 0}) == 0 and part_length(queue.peek(1), {"/bridge/acc": 1}) == 14
+    assert part_length(queue.peek(1), {"/bridge/acc": 1}, 8) == 8  # from the 9th item on, one acc: all of it
+    assert part_length(queue.peek(1), {"/vehicles/imu": 2}, 8) == 2
 
 
 def test_room_is_what_every_probed_reader_of_a_topic_can_still_take() -> None:
@@ -99,8 +101,10 @@ def test_room_is_what_every_probed_reader_of_a_topic_can_still_take() -> None:
     windows.sent({"/vehicles/imu": 3})
     windows.answered("b")
     assert windows.room(["/vehicles/imu"]) == {"/vehicles/imu": 1}  # a has 3 unconfirmed, b 2
+    assert windows.full(["/vehicles/imu"]) == []
     windows.sent({"/vehicles/imu": 4})  # a step larger than the room of a reader
     assert windows.room(["/vehicles/imu"]) == {"/vehicles/imu": 0}
+    assert windows.full(["/vehicles/imu", "/clock"]) == ["a", "b"] and windows.full(["/clock"]) == []
     windows.set_kind("a", ConsumerKind.BEST_EFFORT)
     windows.set_kind("b", ConsumerKind.ACKED)
     assert windows.room(["/vehicles/imu"]) == {}  # no probed reader left: no limit

@@ -196,11 +196,20 @@ def test_a_plain_shallow_reader_of_a_shared_topic_gets_every_vehicles_samples(
         log = done.stdout + done.stderr
         assert done.returncode == 0, log[-3000:]
         expected: dict[str, list[list[int]]] = {}
+        diagnostics: dict[str, str] = {}
         with AnyReader([tmp_path / "bag"], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as bag:
-            conns = [c for c in bag.connections if c.topic == "/vehicles/imu"]
+            conns = [c for c in bag.connections if c.topic in ("/vehicles/imu", "/diagnostics")]
             for conn, _, raw in bag.messages(connections=conns):
                 msg: Any = bag.deserialize(raw, conn.msgtype)
+                if conn.topic == "/diagnostics":
+                    for status in msg.status:
+                        if status.name == "bridge_solver":
+                            diagnostics = {kv.key: kv.value for kv in status.values}
+                    continue
                 expected.setdefault(msg.header.frame_id, []).append([msg.header.stamp.sec, msg.header.stamp.nanosec])
+        # Only a wait before a step's first part holds sim time: at most one hold a step (100 in
+        # 1 s), though the reader's window made most steps wait between parts too.
+        assert int(diagnostics["held_for_subscribers"]) <= 101, diagnostics
         total = sum(map(len, expected.values()))
         assert sorted(expected) == [f"car_{i}/imu" for i in range(6)] and total >= 6 * 100
         seen: dict[str, list[list[int]]] = {}
@@ -216,4 +225,3 @@ def test_a_plain_shallow_reader_of_a_shared_topic_gets_every_vehicles_samples(
         reader.wait(timeout=30)
     for frame, stamps in expected.items():
         assert seen.get(frame) == stamps, (frame, len(seen.get(frame, [])), len(stamps))
-    assert "loses some" not in log

@@ -6,9 +6,10 @@ applies) and :class:`Leave` (its last samples went before: its publishers can re
 lift-off event travels as :class:`Tallied`: its message and what it adds to the counts in
 ``/diagnostics`` once it is published.
 
-:class:`StepPlanner` plans a step once — its messages in release order, their count per topic
-with the step's ``/clock`` tick, and the vehicles joining in it — however often a held step is
-retried; the plan is dropped when the step goes out.
+:class:`StepPlanner` peeks at a step once — its messages in release order, their count per
+topic with the step's ``/clock`` tick, and the vehicles joining in it — however often a held
+step is retried (the plan of a whole step is kept; a part within limits is cut anew each time,
+as the limits change); the plan is dropped when the step goes out.
 
 A step may go out in parts. A shared vehicle topic carries every vehicle's samples in each step
 (two Imu messages per vehicle), more than a plain keep-last subscriber may have unread; given
@@ -64,18 +65,20 @@ class StepPlan(NamedTuple):
     last: bool = True   #: nothing of the step is left after these items
 
 
-def part_length(items: Sequence[Outgoing[Any]], limits: Mapping[str, int]) -> int:
-    """How many of ``items`` (from the first) go out together with at most ``limits[topic]``
-    messages of each limited topic (unlimited topics and markers do not count)."""
+def part_length(items: Sequence[Outgoing[Any]], limits: Mapping[str, int], start: int = 0) -> int:
+    """How many of ``items[start:]`` (from the first) go out together with at most
+    ``limits[topic]`` messages of each limited topic (unlimited topics and markers do not
+    count)."""
     used: dict[str, int] = {}
-    for i, item in enumerate(items):
-        cap = limits.get(item.topic)
+    for i in range(start, len(items)):
+        topic = items[i].topic
+        cap = limits.get(topic)
         if cap is not None:
-            n = used.get(item.topic, 0) + 1
+            n = used.get(topic, 0) + 1
             if n > cap:
-                return i
-            used[item.topic] = n
-    return len(items)
+                return i - start
+            used[topic] = n
+    return len(items) - start
 
 
 class StepPlanner:
@@ -98,7 +101,7 @@ class StepPlanner:
             if self._whole is None:
                 self._whole = self._part(len(self._items) - self._done)
             return self._whole
-        return self._part(part_length(self._items[self._done:], limits))
+        return self._part(part_length(self._items, limits, self._done))
 
     def _part(self, n: int) -> StepPlan:
         start = self._done

@@ -581,29 +581,35 @@ class BridgeSolver(Node):
         On a shared vehicle topic a step carries every vehicle's samples. There it goes out in
         parts that keep each probed reader within its consumer window, as a topic per vehicle
         does, so a plain keep-last reader loses none of them however many vehicles are on the
-        bridge (:meth:`ConsumerWindows.room`, :mod:`vbi_ros.live.step_plan`)."""
+        bridge (:meth:`ConsumerWindows.room`, :mod:`vbi_ros.live.step_plan`). Only a wait
+        before a step's first part holds sim time: the wait for room between parts neither
+        counts as a stall nor restarts the pacing."""
         limits = self.windows.room(self._shared_topics) if self._shared_topics else None
         plan = self.planner.plan(self.queue, step, limits)
         items, counts, joins = plan.items, plan.counts, plan.joins
         now = time.monotonic()
+        stall = plan.first
         if not items and not plan.last:  # the next shared-topic message has no room yet
+            self.windows.held(self.windows.full(self._shared_topics))
             self._send_probes(now)
-            return self._hold(Hold.SUBSCRIBERS, now)
+            return self._hold(Hold.SUBSCRIBERS, now, stall)
         for name in joins:
             if not self._join_ready(name, now):
-                return self._hold(Hold.JOIN, now)
+                return self._hold(Hold.JOIN, now, stall)
+        if limits is not None and self.windows.room(self._shared_topics) != limits:
+            return Released.NOTHING  # the join checks found a reader: plan again with it
         for topic in self.acks.would_overflow(counts):
             pub = self._by_topic.get(topic)
             if pub is None or pub.get_subscription_count() == 0 or pub.wait_for_all_acked(Duration(seconds=0.002)):
                 self.acks.acknowledged(topic)
         if self.acks.would_overflow(counts):
-            return self._hold(Hold.ACKS, now)
+            return self._hold(Hold.ACKS, now, stall)
         blocking = self.windows.blocking(counts)
         if blocking:
             self.windows.held(blocking)
             self._send_probes(now)
-            return self._hold(Hold.SUBSCRIBERS, now)
-        if self.stalls.resume(now):
+            return self._hold(Hold.SUBSCRIBERS, now, stall)
+        if stall and self.stalls.resume(now):
             self._restart_pacing()
         if plan.last:
             self.queue.pop(step)
@@ -640,8 +646,10 @@ class BridgeSolver(Node):
         self._send_probes(now)
         return Released.STEP if plan.last else Released.PART
 
-    def _hold(self, why: Hold, now: float) -> Released:
-        self.stalls.hold(why, now)
+    def _hold(self, why: Hold, now: float, stall: bool = True) -> Released:
+        """Nothing goes out now; ``stall``: sim time waits (counted in the diagnostics)."""
+        if stall:
+            self.stalls.hold(why, now)
         return Released.NOTHING
 
     def _send_probes(self, now: float) -> None:

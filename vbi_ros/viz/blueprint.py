@@ -9,7 +9,8 @@ Layout, top to bottom:
    further tabs when present).
 3. Vehicles: contact forces of every vehicle in one plot, and a tab per vehicle with its DOF
    displacements (plus DOF accelerations when present), and the info text. A live stream
-   shows the vehicles on the bridge and the latest ones gone (:func:`vehicles_in_view`).
+   shows, in both, the vehicles on the bridge and the latest ones gone
+   (:func:`vehicles_in_view`).
 
 Entity paths follow :mod:`vbi_ros.viz.rerun_log`.
 """
@@ -26,7 +27,8 @@ from vbi_ros.viz.rerun_log import ELEVATION, GROUP_UNITS, TIMELINE
 T = TypeVar("T")
 
 LIVE_VEHICLES = 8
-"""Vehicles a live blueprint shows at most, besides those on the bridge (:func:`vehicles_in_view`)."""
+"""Vehicles a live blueprint shows at most, unless more are on the bridge at once
+(:func:`vehicles_in_view`)."""
 
 
 def vehicles_in_view(vehicles: Sequence[tuple[T, bool]], limit: int = LIVE_VEHICLES) -> list[T]:
