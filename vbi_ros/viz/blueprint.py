@@ -35,7 +35,8 @@ def vehicles_in_view(vehicles: Sequence[tuple[T, bool]], limit: int = LIVE_VEHIC
     """The vehicles a live blueprint shows, of ``(vehicle, gone)`` in the order they came: every
     one still streaming, and the latest gone ones while fewer than ``limit`` are shown. Random
     traffic brings vehicles without end, and a tab per vehicle ever seen would make the layout
-    (and each new vehicle's blueprint) grow with the run; a scheduled event keeps all of its."""
+    (and each new vehicle's blueprint) grow with the run; a scheduled event of up to ``limit``
+    vehicles keeps all of them."""
     gone = [i for i, (_, left) in enumerate(vehicles) if left]
     keep = set(gone[len(gone) - max(0, limit - (len(vehicles) - len(gone))):]) if gone else set()
     return [v for i, (v, left) in enumerate(vehicles) if not left or i in keep]
