@@ -133,7 +133,8 @@ def simulate_rows(tmp: Path) -> list[Row]:
     first = wall(cmd)
     warm = statistics.median(wall(cmd) for _ in range(5))
     floor = statistics.median(wall([sys.executable, "-c", "import numpy"]) for _ in range(5))
-    engine = statistics.median(wall(engine_process(tmp)) for _ in range(5))
+    engine_cmd = engine_process(tmp)
+    engine = statistics.median(wall(engine_cmd) for _ in range(5))
     rows = [Row("first `simulate` E01 in this run vs warm", f"{first:.2f} s", f"{warm:.2f} s (warm median of 5)",
                 first / warm, "<= 1.3x", first / warm <= 1.3, cal, f"{first * 1e3 / cal.python_ms:.1f}",
                 "no JIT at use time: the C kernel is built by setup.sh")]
@@ -168,8 +169,9 @@ config, text = pickle.loads(Path(sys.argv[1]).read_bytes())
 result = simulate(config)
 save_result(result, Path(sys.argv[2]), text)
 print(format_summary(summarize(result), "E01"))
-heavy = sorted(m for m in sys.modules if m.split(".")[0] in ("pydantic", "yaml", "scipy", "vbi_ros.scenario"))
-if heavy or any(m.startswith("vbi_ros.scenario") for m in sys.modules):
+heavy = sorted(m for m in sys.modules
+               if m.split(".")[0] in ("pydantic", "yaml", "scipy") or m.startswith("vbi_ros.scenario"))
+if heavy:
     raise SystemExit(f"not engine-only: {heavy}")
 """
 
@@ -183,8 +185,7 @@ def engine_process(tmp: Path) -> list[str]:
 
     loaded = load_scenario(E01)
     blob = tmp / "e01_config.pickle"
-    if not blob.exists():
-        blob.write_bytes(pickle.dumps((build_config(loaded), loaded.text)))
+    blob.write_bytes(pickle.dumps((build_config(loaded), loaded.text)))
     return [sys.executable, "-c", ENGINE_ONLY, str(blob), str(tmp / "e01_engine.npz")]
 
 

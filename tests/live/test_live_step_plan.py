@@ -101,10 +101,11 @@ def test_room_is_what_every_probed_reader_of_a_topic_can_still_take() -> None:
     windows.sent({"/vehicles/imu": 3})
     windows.answered("b")
     assert windows.room(["/vehicles/imu"]) == {"/vehicles/imu": 1}  # a has 3 unconfirmed, b 2
-    assert windows.full(["/vehicles/imu"]) == []
+    assert windows.blocking({"/vehicles/imu": 1}) == []  # room left: nobody held for one more
     windows.sent({"/vehicles/imu": 4})  # a step larger than the room of a reader
     assert windows.room(["/vehicles/imu"]) == {"/vehicles/imu": 0}
-    assert windows.full(["/vehicles/imu", "/clock"]) == ["a", "b"] and windows.full(["/clock"]) == []
+    # no room is what one more message there blocks on (bridge_solver names them as held)
+    assert windows.blocking({"/vehicles/imu": 1}) == ["a", "b"] and windows.blocking({"/clock": 1}) == []
     windows.set_kind("a", ConsumerKind.BEST_EFFORT)
     windows.set_kind("b", ConsumerKind.ACKED)
     assert windows.room(["/vehicles/imu"]) == {}  # no probed reader left: no limit

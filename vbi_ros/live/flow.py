@@ -152,12 +152,6 @@ class ConsumerWindows:
                     out[t] = min(out.get(t, free), free)
         return out
 
-    def full(self, topics: Iterable[str]) -> list[str]:
-        """Probed nodes with no room left on one of ``topics`` (see :meth:`room`)."""
-        wanted = set(topics)
-        return [c.name for c in self.consumers.values() if c.kind is ConsumerKind.PROBED
-                and any(c.pending.get(t, 0) >= self.window for t in wanted & c.topics)]
-
     def sent(self, counts: Mapping[str, int]) -> None:
         """Record published messages (per topic)."""
         for c in self.consumers.values():

@@ -590,13 +590,15 @@ class BridgeSolver(Node):
         now = time.monotonic()
         stall = plan.first
         if not items and not plan.last:  # the next shared-topic message has no room yet
-            self.windows.held(self.windows.full(self._shared_topics))
+            assert limits is not None  # only limits leave a step's rest without a part
+            # the readers with no room: those one more message there would block
+            self.windows.held(self.windows.blocking(dict.fromkeys((t for t, n in limits.items() if n == 0), 1)))
             self._send_probes(now)
             return self._hold(Hold.SUBSCRIBERS, now, stall)
         for name in joins:
             if not self._join_ready(name, now):
                 return self._hold(Hold.JOIN, now, stall)
-        if limits is not None and self.windows.room(self._shared_topics) != limits:
+        if joins and limits is not None and self.windows.room(self._shared_topics) != limits:
             return Released.NOTHING  # the join checks found a reader: plan again with it
         for topic in self.acks.would_overflow(counts):
             pub = self._by_topic.get(topic)

@@ -265,7 +265,7 @@ class RerunBridge(Node):
     def _blueprint(self) -> Any:
         groups = [g for g in ros_decode.BRIDGE_GROUPS.values()
                   if any(r[2] == g for r in self.layout.bridge_topics())]
-        vehicles = vehicles_in_view([(v, v.cleared) for v in self._vehicles.values()])
+        vehicles = self._in_view()
         return build_blueprint(groups=groups, vehicle_keys=[v.key for v in vehicles],
                                vehicle_names=[v.info.name for v in vehicles], scale=self.scale,
                                vehicle_views=VEHICLE_VIEWS)
@@ -352,22 +352,24 @@ class RerunBridge(Node):
         self._beam = BeamResponse(t=beam.t[-1:], x=beam.x, length=beam.length, supports_x=beam.supports_x,
                                   disp=disp[-1:])
         now = float(beam.t[-1])
-        shown = self._shown()
+        shown: list[_Vehicle] | None = None  # the blueprint's vehicles before the first clear
         for v in self._vehicles.values():
             if v.geometry_logged and not v.cleared and now - v.last_t > STALE_AFTER_S:
+                if shown is None:
+                    shown = self._in_view()
                 self.rec.set_time(rerun_log.TIMELINE, duration=now)
                 self.rec.log(f"{rerun_log.ELEVATION}/vehicles/{v.key}", rr.Clear(recursive=True))
                 self.rec.reset_time()
                 v.cleared = True
-        if self._shown() != shown:
+        if shown is not None and self._in_view() != shown:
             self._send_blueprint()
 
     def _send_blueprint(self) -> None:
         self.rec.send_blueprint(self._blueprint(), make_active=True, make_default=True)
 
-    def _shown(self) -> list[str]:
-        """Keys of the vehicles the blueprint shows now."""
-        return [v.key for v in vehicles_in_view([(v, v.cleared) for v in self._vehicles.values()])]
+    def _in_view(self) -> list[_Vehicle]:
+        """The vehicles the blueprint shows now (:func:`vehicles_in_view`)."""
+        return vehicles_in_view([(v, v.cleared) for v in self._vehicles.values()])
 
     def _forces(self) -> float:
         if self._force_scale is None:
@@ -478,9 +480,9 @@ class RerunBridge(Node):
             return
         v.last_t = float(t[-1])
         if v.cleared:  # back after a gap: in the blueprint again
-            shown = self._shown()
+            shown = self._in_view()
             v.cleared = False
-            if self._shown() != shown:
+            if self._in_view() != shown:
                 self._send_blueprint()
         beam = self._beam
         wheel_x = ros_decode.wheel_positions(values[:, col["x"]], v.info)
